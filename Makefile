@@ -3,11 +3,16 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+# PySPH, the peer code of `make bench-peer`, lives in a venv of its own: its numpy/Cython pins are its own
+PEER_VENV := .venv-peer
+PEER_BIN := $(CURDIR)/$(PEER_VENV)/bin
+PEER_STAMP := $(PEER_VENV)/.installed-stamp
+PEER_REQUIREMENTS := benchmarks/peer-requirements.txt
 export PATH := $(BIN):$(PATH)
 # spinning OpenMP threads make 2 threads slower than 1 on a busy machine
 export OMP_WAIT_POLICY ?= passive
 
-.PHONY: all test vv bench clean gfortran install
+.PHONY: all test vv bench bench-peer clean gfortran install
 
 all: test
 
@@ -44,6 +49,19 @@ vv: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/kernels.py
 	$(BIN)/python benchmarks/solver.py
+
+# without build isolation, so that the pinned Cython/numpy/setuptools build the sdists (cyarray, compyle, pysph)
+$(PEER_STAMP): $(PEER_REQUIREMENTS)
+	$(PYTHON) -m venv $(PEER_VENV)
+	$(PEER_BIN)/python -m pip install --quiet --upgrade pip
+	$(PEER_BIN)/python -m pip install --quiet -c $(PEER_REQUIREMENTS) setuptools wheel Cython numpy Mako
+	$(PEER_BIN)/python -m pip install --quiet --no-build-isolation -c $(PEER_REQUIREMENTS) cyarray compyle
+	$(PEER_BIN)/python -m pip install --quiet --no-build-isolation -r $(PEER_REQUIREMENTS)
+	touch $@
+
+# mpsval against PySPH (IISPH dam break), cost per particle-step at 1 and 2 threads; about 5 minutes after the install
+bench-peer: $(STAMP) $(PEER_STAMP)
+	$(BIN)/python benchmarks/peer.py --peer-python $(PEER_BIN)/python
 
 clean:
 	rm -rf build $(VENV) reports/vv .pytest_cache

@@ -1,73 +1,208 @@
-"""Solver speed: the 2-D Lobovsky dam break (dx = 5 mm, about 9.5 k particles with walls) with
-cmps-hs, in microseconds per particle-step, for each PPE solver at 1 thread and the fastest at
-2 threads, with the breakdown per phase. Ratios within this one run are what count: the machine
-is shared. For scale (issue text, same machine kind, 1 thread): three open-source C++ MPS codes
-ran this case at 8.6, 10.4 and 12.2 us per particle-step.
+"""Solver speed and memory: the 2-D Lobovsky dam break with cmps-hs.
+
+1. At dx = 5 mm (about 9.5 k particles with walls): microseconds per particle-step for each PPE
+   solver at 1 thread and the fastest at 2 threads, with the breakdown per phase (neighbour
+   search, operators, PPE assembly, PPE solve, Python), PPE iterations per step and the peak
+   memory per particle.
+2. Scaling: the same case at dx from 5 mm down to 0.4 mm (about 9.5 k to 1.15 M particles), cost
+   per particle-step and PPE iterations against N for each PPE solver, 1 thread.
+
+Every point runs in a fresh process (so that its peak resident memory is its own: ru_maxrss
+minus the resident size before the case is built, per particle) after a few warm-up steps (the
+first neighbour search and multigrid set-up are counted in the later steps as they recur).
+Ratios within this one run are what count: the machine is shared. For scale (issue text, same
+machine kind, 1 thread): three open-source C++ MPS codes ran the dx = 5 mm case at 8.6, 10.4 and
+12.2 us per particle-step. Output: tables on stdout, ``dam_break.csv``, ``scaling.csv`` and
+``bench.nc`` in ``--out``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
+import resource
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
-from mpsval import kernels as fk  # noqa: E402
-from mpsval.cases.builtin import builtin_case  # noqa: E402
-from mpsval.options import method_options  # noqa: E402
-from mpsval.ppe import SOLVERS  # noqa: E402
-from mpsval.solver import Simulation  # noqa: E402
+import pandas as pd  # noqa: E402
 
 PHASES = ("neighbours", "operators", "ppe_assembly", "ppe_solve", "python")
+SOLVERS = ("direct", "cg", "amg")
 PEER_US = (8.6, 10.4, 12.2)
+SCALING_DX = (0.005, 0.0025, 0.00125, 0.0007, 0.0004)
+#: the sparse direct solver's fill grows faster than N (SuperLU on the 2-D Eq. 6 matrix: 0.15 s
+#: at 7 k unknowns, measured); above this count one step would take minutes and several GB
+DIRECT_MAX_PARTICLES = 150_000
 
 
-def run(solver: str, threads: int, steps: int, dx: float) -> dict:
+def resident_bytes() -> int:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5) -> dict:
+    """Runs the dam break in this process; cost in us per particle-step (wall clock)."""
+    from mpsval import kernels as fk
+    from mpsval.cases.builtin import builtin_case
+    from mpsval.options import method_options
+    from mpsval.solver import Simulation, SimulationError
+
     fk.set_threads(threads)
+    before = resident_bytes()
     # cost is what is measured here; a particle thrown out of the domain is frozen and counted
     sim = Simulation(builtin_case("dam-break-lobovsky"), method_options("cmps-hs", {"ppe_solver": solver}), dx,
                      on_leave="deactivate")
     n = sim.particles.n
     phases = dict.fromkeys(PHASES, 0.0)
     iterations = 0
-    start = time.perf_counter()
-    for _ in range(steps):
-        stats = sim.step()
-        iterations += stats.ppe_iterations
-        for name, seconds in stats.seconds.items():
-            phases[name] += seconds
-    wall = time.perf_counter() - start
-    per = 1e6 / (steps * n)
-    return {"solver": solver, "threads": threads, "n": n, "time": sim.time, "us": wall * per,
-            "phases": {k: v * per for k, v in phases.items()}, "iterations": iterations / steps,
-            "inactive": int(sim.inactive.sum())}
+    error = ""
+    done = 0
+    try:
+        for _ in range(warmup):
+            sim.step()
+        setups = sim.hierarchy.setups
+        start = time.perf_counter()
+        for done in range(1, steps + 1):
+            stats = sim.step()
+            iterations += stats.ppe_iterations
+            for name, seconds in stats.seconds.items():
+                phases[name] += seconds
+        wall = time.perf_counter() - start
+    except SimulationError as failure:
+        error, wall, done = str(failure), math.nan, max(done - 1, 0)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    per = 1e6 / (max(done, 1) * n)
+    return {"solver": solver, "threads": threads, "dx": dx, "n": n, "steps": done, "time": sim.time,
+            "us": wall * per, **{name: seconds * per for name, seconds in phases.items()},
+            "iterations": iterations / max(done, 1), "multigrid_setups": sim.hierarchy.setups - setups if not error else 0,
+            "bytes_per_particle": (peak - before) / n, "inactive": int(sim.inactive.sum()), "error": error}
+
+
+def measure(solver: str, threads: int, steps: int, dx: float, warmup: int) -> dict:
+    """run() in a fresh interpreter (its own peak memory)."""
+    command = [sys.executable, __file__, "--worker", solver, str(threads), str(steps), str(dx), str(warmup)]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"benchmark worker failed: {' '.join(command)}\n{done.stderr}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def scaling_steps(dx: float) -> int:
+    # about 0.3 M particle-steps per point at least, and 3 steps at the least
+    return max(3, round(30 * (0.005 / dx) ** 2))
+
+
+def print_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> None:
+    header = "".join(f"{title:>{len(title) + 2 if i else len(title)}}" for i, (title, _, _) in enumerate(columns))
+    print(header)
+    print("-" * len(header))
+    for row in rows:
+        cells = []
+        for i, (title, key, fmt) in enumerate(columns):
+            width = len(title) + 2 if i else len(title)
+            value = row[key]
+            cells.append(f"{format(value, fmt):>{width}}" if not (isinstance(value, float) and math.isnan(value))
+                         else f"{'-':>{width}}")
+        print("".join(cells))
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--dx", type=float, default=0.005)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=500, help="measured steps at dx = 5 mm (default 500)")
+    parser.add_argument("--warmup", type=int, default=5)
+    parser.add_argument("--scaling-dx", type=float, nargs="*", default=list(SCALING_DX),
+                        help="particle spacings of the scaling series (none: skip it)")
+    parser.add_argument("--out", type=Path, default=Path("reports/bench"))
+    parser.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    rows = [run(solver, 1, args.steps, args.dx) for solver in SOLVERS]
-    fastest = min(rows, key=lambda r: r["us"])
-    rows.append(run(fastest["solver"], 2, args.steps, args.dx))
-    fk.set_threads(os.cpu_count() or 1)
+    if args.worker:
+        solver, threads, steps, dx, warmup = args.worker
+        print(json.dumps(run(solver, int(threads), int(steps), float(dx), int(warmup))))
+        return
 
-    print(f"dam break (Lobovsky), cmps-hs, dx = {args.dx} m, {rows[0]['n']} particles, {args.steps} steps, "
-          f"OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}")
-    header = (f"{'PPE solver':<10}{'thr':>4}{'us/p-step':>11}" + "".join(f"{p:>14}" for p in PHASES)
-              + f"{'PPE it/step':>13}{'t end (s)':>11}{'frozen':>8}")
-    print(header)
-    print("-" * len(header))
-    for r in rows:
-        print(f"{r['solver']:<10}{r['threads']:>4}{r['us']:>11.2f}" + "".join(f"{r['phases'][p]:>14.2f}" for p in PHASES)
-              + f"{r['iterations']:>13.1f}{r['time']:>11.4f}{r['inactive']:>8d}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    dam = [measure(solver, 1, args.steps, 0.005, args.warmup) for solver in SOLVERS]
+    fastest = min(dam, key=lambda r: r["us"])
+    dam.append(measure(fastest["solver"], 2, args.steps, 0.005, args.warmup))
+    print(f"dam break (Lobovsky), cmps-hs, dx = 5 mm, {dam[0]['n']} particles, {args.steps} steps after "
+          f"{args.warmup} warm-up steps, OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}; us per particle-step")
+    columns = [("PPE solver", "solver", "<10"), ("thr", "threads", "d"), ("total", "us", ".2f")]
+    columns += [(name, name, ".2f") for name in PHASES]
+    columns += [("PPE it/step", "iterations", ".1f"), ("AMG set-ups", "multigrid_setups", "d"),
+                ("bytes/particle", "bytes_per_particle", ".0f"), ("t end (s)", "time", ".4f")]
+    print_table(dam, columns)
     one = fastest["us"]
-    print(f"\nfastest at 1 thread: {fastest['solver']}; 1 -> 2 threads speed-up {one / rows[-1]['us']:.2f}")
+    print(f"\nfastest at 1 thread: {fastest['solver']}; 1 -> 2 threads speed-up {one / dam[-1]['us']:.2f}")
     print("against the C++ MPS codes (8.6, 10.4, 12.2 us, 1 thread): "
           + ", ".join(f"{one / peer:.2f}x their cost" for peer in PEER_US))
-    print(f"goal <= 2 us per particle-step on 1 thread: {'met' if one <= 2.0 else 'missed'} ({one:.2f} us)")
+    print(f"target <= 2 us per particle-step on 1 thread at about 9 k particles: "
+          f"{'met' if one <= 2.0 else 'missed'} ({one:.2f} us)")
+    pd.DataFrame(dam).to_csv(args.out / "dam_break.csv", index=False)
+
+    scaling = []
+    for dx in args.scaling_dx:
+        for solver in SOLVERS:
+            row = None
+            if solver == "direct" and dam[0]["n"] * (0.005 / dx) ** 2 > DIRECT_MAX_PARTICLES:
+                continue
+            row = measure(solver, 1, scaling_steps(dx), dx, 2)
+            scaling.append(row)
+            print(f"  scaling: {solver:<6} dx = {dx * 1e3:.2f} mm, {row['n']:>8d} particles: {row['us']:.2f} us, "
+                  f"{row['iterations']:.1f} PPE it/step {row['error']}", flush=True)
+    if scaling:
+        report_scaling(scaling)
+        pd.DataFrame(scaling).to_csv(args.out / "scaling.csv", index=False)
+    write_netcdf(args.out / "bench.nc", dam, scaling)
+    print(f"\nwrote {args.out / 'dam_break.csv'}, {args.out / 'scaling.csv'}, {args.out / 'bench.nc'}")
+
+
+def report_scaling(scaling: list[dict]) -> None:
+    print("\nscaling (1 thread, us per particle-step and PPE iterations per step against N):")
+    columns = [("PPE solver", "solver", "<10"), ("dx (mm)", "dx_mm", ".2f"), ("particles", "n", "d"),
+               ("steps", "steps", "d"), ("us/p-step", "us", ".2f"), ("PPE it/step", "iterations", ".1f"),
+               ("bytes/particle", "bytes_per_particle", ".0f"), ("vs smallest N", "relative", ".2f")]
+    for solver in SOLVERS:
+        rows = [dict(r, dx_mm=r["dx"] * 1e3) for r in scaling if r["solver"] == solver]
+        if not rows:
+            continue
+        for r in rows:
+            r["relative"] = r["us"] / rows[0]["us"]
+        print_table(rows, columns)
+        small, large = rows[0], rows[-1]
+        if large["n"] >= 10 * small["n"] and not large["error"]:
+            ratio = large["us"] / small["us"]
+            print(f"  {solver}: cost at {large['n']} particles / cost at {small['n']}: {ratio:.2f} "
+                  f"(target <= 2: {'met' if ratio <= 2.0 else 'missed'})")
+            if solver == "amg":
+                growth = large["iterations"] / small["iterations"]
+                bound = math.log(large["n"]) / math.log(small["n"])
+                print(f"  amg: PPE iterations grew {growth:.2f}x against log N growing {bound:.2f}x "
+                      f"(target: no faster than log N: {'met' if growth <= bound else 'missed'})")
+        print()
+
+
+def write_netcdf(path: Path, dam: list[dict], scaling: list[dict]) -> None:
+    import xarray as xr
+
+    from mpsval.archive import provenance
+
+    def dataset(rows: list[dict], title: str) -> xr.Dataset:
+        frame = pd.DataFrame(rows)
+        data = xr.Dataset.from_dataframe(frame.rename_axis("run"))
+        data["us"].attrs.update(units="us", long_name="wall-clock microseconds per particle per time step")
+        data["bytes_per_particle"].attrs.update(units="byte", long_name="peak resident memory per particle")
+        data.attrs.update(title=title, **provenance())
+        return data
+
+    dataset(dam, "mpsval solver benchmark: Lobovsky dam break, cmps-hs, dx = 5 mm").to_netcdf(path, group="dam_break")
+    if scaling:
+        dataset(scaling, "mpsval solver benchmark: cost against particle count").to_netcdf(path, group="scaling", mode="a")
 
 
 if __name__ == "__main__":

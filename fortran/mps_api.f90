@@ -5,7 +5,7 @@
 module mps_api
   use, intrinsic :: iso_c_binding, only: c_double, c_int64_t
   use mps_weight, only: weight, reference_lattice, lattice_inverse_distance_sum
-  use mps_neighbours, only: count_neighbours, fill_neighbours, check_csr
+  use mps_neighbours, only: count_neighbours, fill_neighbours, check_csr, count_sublist, fill_sublist
   use mps_operators, only: number_density, gradient_standard, gradient_cmps, &
                            laplacian_scalar, laplacian_vector, viscous_sbv, number_density_rate, &
                            viscous_sbv_normalised, number_density_rate_normalised, gradient_cmps_corrected
@@ -16,7 +16,7 @@ module mps_api
   private
 
   public :: api_weight, api_reference_lattice, api_count_neighbours, api_fill_neighbours, &
-            api_check_csr, api_number_density, api_gradient_standard, api_gradient_cmps, &
+            api_check_csr, api_count_sublist, api_fill_sublist, api_number_density, api_gradient_standard, api_gradient_cmps, &
             api_laplacian_scalar, api_laplacian_vector, api_viscous_sbv, &
             api_number_density_rate, api_ppe_source_density, api_ppe_source_hs, api_ppe_roles, &
             api_count_laplacian_matrix, api_fill_laplacian_matrix, api_threads, api_set_threads, &
@@ -75,6 +75,30 @@ contains
     integer(c_int64_t), intent(out) :: info
     call fill_neighbours(dim, n, pos, radius, nnz, offsets, indices, info)
   end subroutine api_fill_neighbours
+
+  !> Count pass of the sub-list of pairs i, j < m within radius (shorter kernel radius of
+  !> Eqs. 4, 8 and 14) taken from a longer CSR list.
+  subroutine api_count_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_offsets, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, nnz, m
+    real(c_double), intent(in) :: pos(dim, n), radius
+    integer(c_int64_t), intent(in) :: offsets(0:n), indices(nnz)
+    integer(c_int64_t), intent(out) :: sub_offsets(0:m)
+    integer(c_int64_t), intent(out) :: info
+    call count_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_offsets, info)
+  end subroutine api_count_sublist
+
+  !> Fill pass of the sub-list (indices in the order of the parent rows).
+  subroutine api_fill_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_nnz, sub_offsets, &
+                              sub_indices, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, nnz, m, sub_nnz
+    real(c_double), intent(in) :: pos(dim, n), radius
+    integer(c_int64_t), intent(in) :: offsets(0:n), indices(nnz), sub_offsets(0:m)
+    integer(c_int64_t), intent(out) :: sub_indices(sub_nnz)
+    integer(c_int64_t), intent(out) :: info
+    call fill_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_nnz, sub_offsets, sub_indices, info)
+  end subroutine api_fill_sublist
 
   !> Structural check of a CSR neighbour list (offsets monotone from 0 to nnz, indices in [0, n)).
   subroutine api_check_csr(n, nnz, offsets, indices, info)

@@ -7,7 +7,7 @@ module mps_neighbours
   implicit none
   private
 
-  public :: count_neighbours, fill_neighbours, check_csr
+  public :: count_neighbours, fill_neighbours, check_csr, count_sublist, fill_sublist
 
   !> cells are a little larger than the radius so that rounding in the cell index can never
   !> push a particle at exactly the radius two cells away
@@ -91,13 +91,14 @@ contains
 
   !> Visits the candidate neighbours of particle i (all particles of the 3^dim cells around it)
   !> and keeps those within the radius: collects at most size(found) of them, counts all.
+  !> The kept ones of each cell form an ascending run, found(run_end(k-1)+1 : run_end(k)).
   pure subroutine gather_row(dim, n, pos, radius2, ncell, cell_of, cell_start, cell_particles, i, &
-                             found, nfound)
+                             found, nfound, run_end, nrun)
     integer(i8), intent(in) :: dim, n, i
     real(dp), intent(in) :: pos(dim, n), radius2
     integer(i8), intent(in) :: ncell(3), cell_of(n), cell_start(0:), cell_particles(n)
     integer(i8), intent(inout) :: found(:)
-    integer(i8), intent(out) :: nfound
+    integer(i8), intent(out) :: nfound, run_end(27), nrun
     integer(i8) :: cc(3), lo(3), hi(3), cx, cy, cz, c, k, j, a
     real(dp) :: d2, dx
 
@@ -108,6 +109,7 @@ contains
     lo = max(cc - 1_i8, 0_i8)
     hi = min(cc + 1_i8, ncell - 1_i8)
     nfound = 0_i8
+    nrun = 0_i8
     do cz = lo(3), hi(3)
       do cy = lo(2), hi(2)
         do cx = lo(1), hi(1)
@@ -125,6 +127,8 @@ contains
               if (nfound <= size(found, kind=i8)) found(nfound) = j - 1_i8
             end if
           end do
+          nrun = nrun + 1_i8
+          run_end(nrun) = nfound
         end do
       end do
     end do
@@ -139,17 +143,17 @@ contains
     integer(i8), intent(out) :: info
     integer(i8) :: ncell(3), i, nfound
     integer(i8), allocatable :: cell_of(:), cell_start(:), cell_particles(:)
-    integer(i8) :: no_storage(0)
+    integer(i8) :: no_storage(0), run_end(27), nrun
     real(dp) :: origin(3), h, radius2
 
     offsets = 0_i8
     call build_cells(dim, n, pos, radius, ncell, origin, h, cell_of, cell_start, cell_particles, info)
     if (info /= info_ok) return
     radius2 = radius * radius
-    !$omp parallel do schedule(static) private(nfound, no_storage)
+    !$omp parallel do schedule(static) private(nfound, no_storage, run_end, nrun)
     do i = 1_i8, n
       call gather_row(dim, n, pos, radius2, ncell, cell_of, cell_start, cell_particles, i, &
-                      no_storage, nfound)
+                      no_storage, nfound, run_end, nrun)
       offsets(i) = nfound
     end do
     !$omp end parallel do
@@ -165,10 +169,10 @@ contains
     integer(i8), intent(in) :: offsets(0:n)
     integer(i8), intent(out) :: indices(nnz)
     integer(i8), intent(out) :: info
-    integer(i8) :: ncell(3), i, nfound, first, last
-    integer(i8), allocatable :: cell_of(:), cell_start(:), cell_particles(:)
+    integer(i8) :: ncell(3), i, nfound, first, last, run_end(27), nrun
+    integer(i8), allocatable :: cell_of(:), cell_start(:), cell_particles(:), buffer(:)
     real(dp) :: origin(3), h, radius2
-    integer(i8) :: row_info
+    integer(i8) :: row_info, longest
 
     indices = 0_i8
     call build_cells(dim, n, pos, radius, ncell, origin, h, cell_of, cell_start, cell_particles, info)
@@ -179,7 +183,13 @@ contains
     end if
     radius2 = radius * radius
     row_info = info_ok
-    !$omp parallel do schedule(static) private(nfound, first, last) reduction(max:row_info)
+    longest = 0_i8
+    do i = 1_i8, n
+      longest = max(longest, offsets(i) - offsets(i - 1_i8))
+    end do
+    !$omp parallel private(nfound, first, last, run_end, nrun, buffer) reduction(max:row_info)
+    allocate(buffer(longest))
+    !$omp do schedule(static)
     do i = 1_i8, n
       first = offsets(i - 1_i8) + 1_i8
       last = offsets(i)
@@ -188,32 +198,149 @@ contains
         cycle
       end if
       call gather_row(dim, n, pos, radius2, ncell, cell_of, cell_start, cell_particles, i, &
-                      indices(first:last), nfound)
+                      indices(first:last), nfound, run_end, nrun)
       if (nfound /= last - first + 1_i8) then
         row_info = info_bad_csr
         cycle
       end if
-      call insertion_sort(indices(first:last))
+      call merge_runs(indices(first:last), run_end, nrun, buffer)
     end do
-    !$omp end parallel do
+    !$omp end do
+    !$omp end parallel
     info = row_info
   end subroutine fill_neighbours
 
-  !> Ascending sort of a short, mostly ordered row.
-  pure subroutine insertion_sort(a)
-    integer(i8), intent(inout) :: a(:)
-    integer(i8) :: k, m, key
-    do k = 2, size(a, kind=i8)
-      key = a(k)
-      m = k - 1_i8
-      do while (m >= 1_i8)
-        if (a(m) <= key) exit
-        a(m + 1_i8) = a(m)
-        m = m - 1_i8
+  !> Sub-list of a CSR neighbour list (a Verlet list of a smaller radius, the shorter kernel
+  !> radius of Eqs. 4, 8 and 14): row counts of the pairs i, j < m with |r_j - r_i| <= radius.
+  subroutine count_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_offsets, info)
+    integer(i8), intent(in) :: dim, n, nnz, m
+    real(dp), intent(in) :: pos(dim, n), radius
+    integer(i8), intent(in) :: offsets(0:n), indices(nnz)
+    integer(i8), intent(out) :: sub_offsets(0:m)
+    integer(i8), intent(out) :: info
+    integer(i8) :: i, k, j, kept
+    real(dp) :: radius2
+
+    sub_offsets = 0_i8
+    info = sublist_arguments(n, radius, m)
+    if (info /= info_ok) return
+    radius2 = radius * radius
+    !$omp parallel do schedule(static) private(k, j, kept)
+    do i = 1_i8, m
+      kept = 0_i8
+      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+        j = indices(k) + 1_i8
+        if (j <= m) then
+          if (sum((pos(:, j) - pos(:, i))**2) <= radius2) kept = kept + 1_i8
+        end if
       end do
-      a(m + 1_i8) = key
+      sub_offsets(i) = kept
     end do
-  end subroutine insertion_sort
+    !$omp end parallel do
+    do i = 1_i8, m
+      sub_offsets(i) = sub_offsets(i) + sub_offsets(i - 1_i8)
+    end do
+  end subroutine count_sublist
+
+  !> Fill pass of count_sublist: the kept indices, in the order of the parent rows (ascending).
+  subroutine fill_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_nnz, sub_offsets, &
+                          sub_indices, info)
+    integer(i8), intent(in) :: dim, n, nnz, m, sub_nnz
+    real(dp), intent(in) :: pos(dim, n), radius
+    integer(i8), intent(in) :: offsets(0:n), indices(nnz), sub_offsets(0:m)
+    integer(i8), intent(out) :: sub_indices(sub_nnz)
+    integer(i8), intent(out) :: info
+    integer(i8) :: i, k, j, slot, row_info
+    real(dp) :: radius2
+
+    sub_indices = 0_i8
+    info = sublist_arguments(n, radius, m)
+    if (info /= info_ok) return
+    if (sub_offsets(0) /= 0_i8 .or. sub_offsets(m) /= sub_nnz) then
+      info = info_bad_csr
+      return
+    end if
+    radius2 = radius * radius
+    row_info = info_ok
+    !$omp parallel do schedule(static) private(k, j, slot) reduction(max:row_info)
+    do i = 1_i8, m
+      slot = sub_offsets(i - 1_i8)
+      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+        j = indices(k) + 1_i8
+        if (j > m) cycle
+        if (sum((pos(:, j) - pos(:, i))**2) > radius2) cycle
+        slot = slot + 1_i8
+        if (slot > sub_offsets(i)) then
+          row_info = info_bad_csr
+          exit
+        end if
+        sub_indices(slot) = j - 1_i8
+      end do
+      if (slot /= sub_offsets(i)) row_info = info_bad_csr
+    end do
+    !$omp end parallel do
+    info = row_info
+  end subroutine fill_sublist
+
+  pure integer(i8) function sublist_arguments(n, radius, m) result(info)
+    integer(i8), intent(in) :: n, m
+    real(dp), intent(in) :: radius
+    info = info_ok
+    if (.not. (radius > 0.0_dp .and. ieee_is_finite(radius))) info = info_bad_radius
+    if (m < 0_i8 .or. m > n) info = info_bad_csr
+  end function sublist_arguments
+
+  !> Ascending sort of a row made of ascending runs a(run_end(k-1)+1 : run_end(k)), k = 1..nrun
+  !> (one per cell): neighbouring runs are merged pairwise until one is left.
+  pure subroutine merge_runs(a, run_end, nrun, buffer)
+    integer(i8), intent(inout) :: a(:), run_end(:), buffer(:)
+    integer(i8), intent(in) :: nrun
+    integer(i8) :: runs, k, merged, lo
+
+    runs = nrun
+    do while (runs > 1_i8)
+      merged = 0_i8
+      ! run_end(merged) is written behind the entries k - 1, k, k + 1 still to be read
+      do k = 1_i8, runs, 2_i8
+        lo = 0_i8
+        if (k > 1_i8) lo = run_end(k - 1_i8)
+        merged = merged + 1_i8
+        if (k == runs) then
+          run_end(merged) = run_end(k)
+          cycle
+        end if
+        call merge_two(a(lo + 1_i8:run_end(k + 1_i8)), run_end(k) - lo, buffer)
+        run_end(merged) = run_end(k + 1_i8)
+      end do
+      runs = merged
+    end do
+  end subroutine merge_runs
+
+  !> Merges the ascending halves a(1:left) and a(left+1:) in place (buffer holds the left half).
+  pure subroutine merge_two(a, left, buffer)
+    integer(i8), intent(inout) :: a(:), buffer(:)
+    integer(i8), intent(in) :: left
+    integer(i8) :: p, q, out, total
+
+    total = size(a, kind=i8)
+    if (left == 0_i8 .or. left == total) return
+    if (a(left) <= a(left + 1_i8)) return
+    buffer(1:left) = a(1:left)
+    p = 1_i8
+    q = left + 1_i8
+    out = 1_i8
+    do while (p <= left .and. q <= total)
+      if (buffer(p) <= a(q)) then
+        a(out) = buffer(p)
+        p = p + 1_i8
+      else
+        a(out) = a(q)
+        q = q + 1_i8
+      end if
+      out = out + 1_i8
+    end do
+    if (p <= left) a(out:total) = buffer(p:left)
+  end subroutine merge_two
 
   !> Structural check of a CSR neighbour list: offsets start at 0, never decrease and end at
   !> nnz; every index lies in [0, n).

@@ -188,6 +188,30 @@ def neighbours(pos, radius) -> Neighbours:
     return Neighbours(offsets, indices, radius)
 
 
+def sublist(pos, nbrs: Neighbours, radius, count: int | None = None) -> Neighbours:
+    """The pairs of ``nbrs`` with |r_j - r_i| <= radius among particles 0..count-1 (default
+    all): the list a fresh search of ``pos[:count]`` at that radius gives, when ``nbrs`` was
+    built from the same positions at a radius at least as large."""
+    pos = positions(pos)
+    if not isinstance(nbrs, Neighbours):
+        raise TypeError(f"nbrs must be a Neighbours list, got {type(nbrs).__name__}")
+    n, dim = pos.shape
+    if nbrs.n != n:
+        raise ValueError(f"nbrs has {nbrs.n} rows but pos has {n} particles")
+    radius = positive("radius", radius)
+    if radius > nbrs.radius:
+        raise ValueError(f"radius = {radius} exceeds the radius {nbrs.radius} of the list it is taken from")
+    count = n if count is None else int(count)
+    if not 0 <= count <= n:
+        raise ValueError(f"count = {count} must lie in [0, {n}]")
+    common = {"pos": pos.T, "radius": radius, "m": count, **_csr(nbrs)}
+    offsets, info = _api.api_count_sublist(**common)
+    _check_info("count_sublist", info)
+    indices, info = _api.api_fill_sublist(sub_offsets=offsets, sub_nnz=int(offsets[-1]), **common)
+    _check_info("fill_sublist", info)
+    return Neighbours(offsets, indices, radius)
+
+
 def number_density(pos, nbrs: Neighbours, re) -> np.ndarray:
     """Particle number density (Eq. 8)."""
     pos, re = _operator_inputs(pos, nbrs, re)

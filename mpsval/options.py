@@ -78,10 +78,16 @@ class MethodOptions:
     - dt_max = 1e-3 s: an upper bound while the fluid is at rest.
     - viscous_number = 0.125: dt <= viscous_number * l0^2 / nu, the explicit-diffusion limit of
       the prediction step (Eq. 20) in 2-D with margin.
-    - ppe_solver = "cg" (Jacobi-preconditioned CG): fastest of the three in benchmarks/solver.py on
-      the dam break at dx = 5 mm, 1000 steps (measured 5.4 us per particle-step for the solve
-      against 7.1 for AMG-preconditioned CG and 13.9 for the sparse direct solver);
-      ppe_tolerance = 1e-9 (relative residual of the iterative solvers).
+    - ppe_solver = "amg" (CG preconditioned by one smoothed-aggregation V-cycle whose hierarchy is
+      kept across steps, ppe.HierarchyCache): the fastest in benchmarks/solver.py on the dam break
+      at dx = 5 mm, 600 steps, 1 thread (measured 3.6 us per particle-step for the solve against
+      4.0 for Jacobi-preconditioned "cg" and about 14 for the sparse "direct" solver), and the one
+      whose iterations stay flat as the particle count grows (the scaling series of that file).
+    - ppe_tolerance = 1e-6 (relative residual of the iterative solvers). The solver error it leaves
+      is below 1e-5 rho g H (measured against the direct solution on the dam break at dx = 5 mm,
+      steps 60 and 400: at most 9.4e-6 rho g H; tests/test_ppe.py asserts 1e-4 rho g H at dx =
+      10 mm), five orders below the step-to-step pressure noise of the method (0.3-2 rho g H at a
+      gauge). 1e-9, the former default, costs 1.5 times the iterations for no visible difference.
     - clip_negative_pressure = True: negative pressures set to zero after the solve, as standard
       MPS codes do, so that the free surface does not pull fluid.
     - collision = True; collision_distance_over_l0 = 0.8, restitution = 0.2: the collision model
@@ -115,8 +121,8 @@ class MethodOptions:
     courant: float = 0.2
     dt_max: float = 1.0e-3
     viscous_number: float = 0.125
-    ppe_solver: str = "cg"
-    ppe_tolerance: float = 1.0e-9
+    ppe_solver: str = "amg"
+    ppe_tolerance: float = 1.0e-6
     ppe_max_iterations: int = 2000
     clip_negative_pressure: bool = True
     collision: bool = True

@@ -1,7 +1,9 @@
 """Solving the pressure Poisson equation with scipy (and pyamg).
 
 The Eq. 6 matrix L assembled by the Fortran kernel is negative semi-definite; the solvers work
-on the symmetric positive (semi-)definite A = -L. A system in which a connected group of unknown
+on the symmetric positive (semi-)definite A = -L. With ``amg`` the multigrid hierarchy is the
+costly part (about as much as the solve itself on the dam break at dx = 5 mm); a
+:class:`HierarchyCache` keeps it across steps as the preconditioner of later systems. A system in which a connected group of unknown
 particles touches no Dirichlet particle (an isolated, fully confined cluster) has no unique
 solution and is refused with a message instead of being solved.
 """
@@ -29,6 +31,108 @@ class PPESolution:
     residual: float
 
 
+#: pre- and post-smoothing of the V-cycle: one forward then one backward Gauss-Seidel sweep keeps
+#: the cycle symmetric (a valid CG preconditioner) at half the cost of pyamg's default symmetric
+#: sweeps (measured on the dam break at dx = 5 mm: 16 iterations at 1.55 ms against 12 at 2.42 ms)
+SMOOTHING = {"presmoother": ("gauss_seidel", {"sweep": "forward"}),
+             "postsmoother": ("gauss_seidel", {"sweep": "backward"})}
+
+
+HIERARCHY_SEED = 20080909
+
+
+class VCycle:
+    """One V-cycle of a pyamg smoothed-aggregation hierarchy from a zero start, as a preconditioner.
+
+    pyamg's own ``aspreconditioner`` runs its general solve loop, which computes the residual norm
+    before and after the cycle: two extra products with the fine matrix per application, a third
+    of the cost of a CG iteration here."""
+
+    def __init__(self, a: sp.csr_matrix):
+        import pyamg
+
+        # pyamg starts its spectral-radius estimates from numpy's global generator: a fixed seed
+        # makes the hierarchy, and so the run, repeatable (measured without it: two set-ups on
+        # one matrix gave cycles 2e-4 apart); the caller's stream is put back afterwards
+        saved = np.random.get_state()
+        np.random.seed(HIERARCHY_SEED)
+        try:
+            self.hierarchy = pyamg.smoothed_aggregation_solver(a, symmetry="symmetric", **SMOOTHING)
+        finally:
+            np.random.set_state(saved)
+        self.levels = self.hierarchy.levels
+
+    def __call__(self, b: np.ndarray) -> np.ndarray:
+        return self._cycle(0, np.ravel(b))
+
+    def _cycle(self, depth: int, b: np.ndarray) -> np.ndarray:
+        level = self.levels[depth]
+        if depth == len(self.levels) - 1:
+            return self.hierarchy.coarse_solver(level.A, b)
+        x = np.zeros_like(b)
+        level.presmoother(level.A, x, b)
+        x += level.P @ self._cycle(depth + 1, level.R @ (b - level.A @ x))
+        level.postsmoother(level.A, x, b)
+        return x
+
+    def operator(self, shape: tuple[int, int]) -> spla.LinearOperator:
+        return spla.LinearOperator(shape, matvec=self, dtype=np.float64)
+
+
+class HierarchyCache:
+    """An AMG hierarchy built on the PPE of one step and reused as the preconditioner of the
+    following steps, whose unknowns are a varying subset of the same ``size`` particles.
+
+    The hierarchy is built on the system over all ``size`` particles, with the rows of the
+    particles that are not unknowns at that step replaced by the mean diagonal (so that a particle
+    that becomes an unknown later is preconditioned at the right scale). A later system over the
+    unknowns ``rows`` is preconditioned by S^T M S, S the injection of ``rows`` into the ``size``
+    slots: symmetric positive definite whatever the rows, so CG still converges, only more slowly
+    as the flow departs from the step of the set-up. The hierarchy is rebuilt once a solve needs
+    more than ``growth`` times the iterations of the solve right after the last set-up.
+    """
+
+    def __init__(self, size: int, growth: float = 1.5):
+        self.size = int(size)
+        self.growth = float(growth)
+        self._hierarchy = None
+        self._baseline: int | None = None
+        self.setups = 0
+
+    def preconditioner(self, a: sp.csr_matrix, rows: np.ndarray) -> spla.LinearOperator:
+        if self._hierarchy is None:
+            self._hierarchy = VCycle(padded_system(a, rows, self.size))
+            self._baseline = None
+            self.setups += 1
+        hierarchy, slots = self._hierarchy, np.zeros(self.size)
+
+        def apply(v):
+            slots[rows] = v.ravel()
+            return hierarchy(slots)[rows]
+
+        return spla.LinearOperator(a.shape, matvec=apply, dtype=np.float64)
+
+    def reset(self) -> None:
+        """The next system builds a new hierarchy."""
+        self._hierarchy = None
+
+    def record(self, iterations: int) -> None:
+        if self._baseline is None:
+            self._baseline = max(iterations, 1)
+        elif iterations > self.growth * self._baseline:
+            self._hierarchy = None
+
+
+def padded_system(a: sp.csr_matrix, rows: np.ndarray, size: int) -> sp.csr_matrix:
+    """a placed at ``rows`` of a size x size matrix whose other rows are the mean diagonal of a."""
+    others = np.setdiff1d(np.arange(size), rows, assume_unique=True)
+    coo = a.tocoo()
+    scale = float(a.diagonal().mean()) if a.shape[0] else 1.0
+    return sp.csr_matrix((np.concatenate([coo.data, np.full(others.size, scale)]),
+                          (np.concatenate([rows[coo.row], others]), np.concatenate([rows[coo.col], others]))),
+                         shape=(size, size))
+
+
 def unanchored_unknowns(matrix: sp.csr_matrix) -> np.ndarray:
     """Rows of unknowns whose connected group has no Dirichlet neighbour (singular part of the
     system). A row touches a Dirichlet particle where its row sum is negative: the diagonal holds
@@ -52,8 +156,11 @@ def relative_residual(a: sp.csr_matrix, x: np.ndarray, b: np.ndarray) -> float:
 
 def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tolerance: float = 1e-9,
           max_iterations: int = 2000, guess: np.ndarray | None = None,
-          compressibility_shift: float = 0.0) -> PPESolution:
-    """Solves (laplacian - compressibility_shift I) @ p = rhs for the unknown pressures."""
+          compressibility_shift: float = 0.0, reuse: tuple[HierarchyCache, np.ndarray] | None = None) -> PPESolution:
+    """Solves (laplacian - compressibility_shift I) @ p = rhs for the unknown pressures.
+
+    ``reuse`` = (cache, rows): with ``amg``, the hierarchy of the cache preconditions the system,
+    whose unknowns are the particles ``rows`` of the cache's particle set."""
     if solver not in SOLVERS:
         raise ValueError(f"ppe_solver = {solver!r}; choose one of {', '.join(SOLVERS)}")
     size = laplacian.shape[0]
@@ -80,10 +187,11 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
         if solver == "cg":
             inverse_diagonal = 1.0 / a.diagonal()
             preconditioner = spla.LinearOperator(a.shape, matvec=lambda v: inverse_diagonal * v)
+        elif reuse is not None:
+            cache, rows = reuse
+            preconditioner = cache.preconditioner(a, rows)
         else:
-            import pyamg
-
-            preconditioner = pyamg.smoothed_aggregation_solver(a, symmetry="symmetric").aspreconditioner(cycle="V")
+            preconditioner = VCycle(a).operator(a.shape)
         counter = {"iterations": 0}
 
         def count(_):
@@ -92,6 +200,8 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
         x, status = spla.cg(a, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
                             callback=count)
         iterations = counter["iterations"]
+        if reuse is not None and solver == "amg":
+            reuse[0].record(iterations)
         if status != 0:
             raise PPEError(f"{solver} did not converge in {max_iterations} iterations "
                            f"(relative residual {relative_residual(a, x, b):.2e} > {tolerance:.1e}); "

@@ -56,6 +56,17 @@ def neighbours(pos, radius) -> Neighbours:
     return Neighbours(offsets, indices.astype(np.int64), float(radius))
 
 
+def sublist(pos, nbrs: Neighbours, radius, count: int | None = None) -> Neighbours:
+    """The pairs of nbrs with i, j < count and |r_j - r_i| <= radius, in the parent's order."""
+    count = nbrs.n if count is None else count
+    rows = nbrs.rows()
+    keep = (rows < count) & (nbrs.indices < count)
+    keep[keep] = ((pos[nbrs.indices[keep]] - pos[rows[keep]]) ** 2).sum(axis=1) <= radius * radius
+    offsets = np.zeros(count + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum(np.bincount(rows[keep], minlength=count))
+    return Neighbours(offsets, nbrs.indices[keep].astype(np.int64), float(radius))
+
+
 def _pairs(pos, nbrs: Neighbours, re):
     """The pairs (i, j) with r_ij < re: i, j, r_j - r_i, |r_j - r_i|."""
     i = nbrs.rows()

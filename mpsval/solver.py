@@ -53,43 +53,48 @@ class StepStats:
     seconds: dict[str, float] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class NeighbourLists:
+    """The lists of one step: ``wide`` over all particles for the Laplacian radius, ``near`` over
+    all particles and ``pressure`` over the pressure particles for the shorter radius of the
+    number density and the gradient (a list cut to the radius an operator uses saves it from
+    visiting the pairs it would discard: about 3 in 4 at re = 2.1 l0 against 4.0 l0)."""
+
+    wide: fk.Neighbours
+    near: fk.Neighbours
+    pressure: fk.Neighbours
+
+
 class NeighbourCache:
-    """A Verlet list: one CSR list of radius re_max + skin serves every step until some particle
+    """A Verlet list: one CSR list of radius re + skin serves every step until some particle
     has moved half the skin since it was built. Operators cut each pair at their own re and rows
     are in ascending order, so results are bitwise the same whenever the list is rebuilt."""
 
-    def __init__(self, radius: float, skin: float):
-        self.radius = radius
+    def __init__(self, wide_radius: float, near_radius: float, skin: float, n_pressure: int):
+        self.wide_radius = wide_radius
+        self.near_radius = near_radius
         self.skin = skin
-        self._nbrs: fk.Neighbours | None = None
-        self._pressure_nbrs: fk.Neighbours | None = None
+        self.n_pressure = n_pressure
+        self._lists: NeighbourLists | None = None
         self._anchor: np.ndarray | None = None
 
-    def get(self, pos: np.ndarray, n_pressure: int) -> tuple[fk.Neighbours, fk.Neighbours, bool]:
-        """(list over all particles, list over the first n_pressure particles, rebuilt?)."""
-        rebuilt = False
-        if self._nbrs is None or self._moved_too_far(pos):
-            self._nbrs = fk.neighbours(pos, self.radius + self.skin)
-            self._pressure_nbrs = restrict(self._nbrs, n_pressure)
-            self._anchor = pos.copy()
-            rebuilt = True
-        return self._nbrs, self._pressure_nbrs, rebuilt
+    def get(self, pos: np.ndarray) -> tuple[NeighbourLists, bool]:
+        """(the lists for these positions, rebuilt?)."""
+        if self._lists is not None and not self._moved_too_far(pos):
+            return self._lists, False
+        wide = fk.neighbours(pos, self.wide_radius + self.skin)
+        near_radius = self.near_radius + self.skin
+        near = fk.sublist(pos, wide, near_radius) if near_radius < wide.radius else wide
+        self._lists = NeighbourLists(wide, near, fk.sublist(pos, near, near_radius, self.n_pressure))
+        self._anchor = pos.copy()
+        return self._lists, True
 
     def _moved_too_far(self, pos: np.ndarray) -> bool:
         displacement2 = ((pos - self._anchor) ** 2).sum(axis=1).max(initial=0.0)
         return bool(displacement2 > (0.5 * self.skin) ** 2)
 
-
-def restrict(nbrs: fk.Neighbours, count: int) -> fk.Neighbours:
-    """The list over particles 0..count-1 only (rows and columns)."""
-    rows = nbrs.offsets[: count + 1]
-    keep = nbrs.indices[: rows[-1]] < count
-    kept_per_row = np.add.reduceat(keep, rows[:-1]) if count and rows[-1] else np.zeros(count, dtype=np.int64)
-    # reduceat returns the element at an empty row's start instead of 0
-    kept_per_row = np.where(np.diff(rows) > 0, kept_per_row, 0)
-    offsets = np.zeros(count + 1, dtype=np.int64)
-    np.cumsum(kept_per_row, out=offsets[1:])
-    return fk.Neighbours(offsets, np.ascontiguousarray(nbrs.indices[: rows[-1]][keep]), nbrs.radius)
+    def fresh(self) -> NeighbourCache:
+        return NeighbourCache(self.wide_radius, self.near_radius, self.skin, self.n_pressure)
 
 
 class Simulation:
@@ -123,7 +128,10 @@ class Simulation:
         self.inverse_distance_sum_n = fk.lattice_inverse_distance_sum(self.dim, options.re_n_over_l0, dx)
         self.inverse_distance_sum_lap = fk.lattice_inverse_distance_sum(self.dim, options.re_lap_over_l0, dx)
         self.gravity = np.array(case.gravity[: self.dim], dtype=np.float64)
-        self.cache = NeighbourCache(options.re_max_over_l0 * dx, options.neighbour_skin_over_l0 * dx)
+        self.cache = NeighbourCache(options.re_max_over_l0 * dx, options.re_n_over_l0 * dx,
+                                    options.neighbour_skin_over_l0 * dx, self.n_pressure)
+        # the AMG preconditioner of one step serves the following ones (ppe.HierarchyCache)
+        self.hierarchy = ppe.HierarchyCache(self.n_pressure)
         self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
         self.number_density = np.zeros(self.particles.n)
         self.free_surface = np.zeros(self.particles.n, dtype=bool)
@@ -183,38 +191,39 @@ class Simulation:
 
         t0 = clock()
         dt = self.time_step()
-        nbrs, pressure_nbrs, rebuilt = self.cache.get(part.pos, npr)
+        lists, rebuilt = self.cache.get(part.pos)
         t0 = lap("neighbours", t0)
 
         # prediction (Eq. 20)
         vel_star = part.vel.copy()
-        visc = self.viscous_term(part.pos, part.vel, nbrs)
+        visc = self.viscous_term(part.pos, part.vel, lists.wide)
         vel_star[:nf] += dt * (self.gravity + visc[:nf])
         pos_star = part.pos.copy()
         pos_star[:nf] += dt * vel_star[:nf]
         t0 = lap("operators", t0)
         if o.collision:
-            self._collide(pos_star, vel_star, nbrs, dt)
+            self._collide(pos_star, vel_star, lists.near, dt)
             t0 = lap("operators", t0)
-        nbrs, pressure_nbrs, rebuilt_star = self.cache.get(pos_star, npr)
+        lists, rebuilt_star = self.cache.get(pos_star)
         rebuilt |= rebuilt_star
         t0 = lap("neighbours", t0)
 
         # number density and free surface (Eq. 8)
-        nd = fk.number_density(pos_star, nbrs, self.re_n)
+        nd = fk.number_density(pos_star, lists.near, self.re_n)
         role = fk.ppe_roles(part.kind, nd, self.n0_n, o.beta)
-        source = self.ppe_source(pos_star, vel_star, nbrs, nd, dt)
+        source = self.ppe_source(pos_star, vel_star, lists.near, nd, dt)
         t0 = lap("operators", t0)
 
         # PPE (Eq. 10 / Eq. 26 with the Eq. 6 Laplacian)
         p_known = np.zeros(part.n)
-        matrix, dirichlet_term = fk.laplacian_matrix(pos_star, role, p_known, nbrs, self.re_lap, self.n0_lap, self.lam)
+        matrix, dirichlet_term = fk.laplacian_matrix(pos_star, role, p_known, lists.wide, self.re_lap, self.n0_lap, self.lam)
         unknown = role == fk.ROLE_UNKNOWN
         t0 = lap("ppe_assembly", t0)
         try:
             solution = ppe.solve(matrix, source[unknown] - dirichlet_term, o.ppe_solver, o.ppe_tolerance,
                                  o.ppe_max_iterations, guess=part.p[unknown],
-                                 compressibility_shift=self.case.rho * o.compressibility / dt**2)
+                                 compressibility_shift=self.case.rho * o.compressibility / dt**2,
+                                 reuse=(self.hierarchy, np.flatnonzero(unknown)))
         except ppe.PPEError as error:
             raise SimulationError(str(error), self.step_index + 1, self.time + dt) from error
         t0 = lap("ppe_solve", t0)
@@ -224,7 +233,7 @@ class Simulation:
             np.maximum(p, 0.0, out=p)
 
         # correction (Eq. 21 with Eq. 4 or Eq. 14)
-        grad = self.pressure_gradient(pos_star[:npr], p[:npr], pressure_nbrs)
+        grad = self.pressure_gradient(pos_star[:npr], p[:npr], lists.pressure)
         correction = -dt / self.case.rho * grad[:nf]
         vel_new, pos_new = vel_star, pos_star
         vel_new[:nf] += correction
@@ -284,7 +293,11 @@ class Simulation:
     # --- state for checkpoints ---------------------------------------------------------------
 
     def state(self) -> dict[str, np.ndarray]:
-        """The full float64 state: arrays, clock and step (what a bitwise restart needs)."""
+        """The full float64 state: arrays, clock and step (what a bitwise restart needs).
+
+        A state is a restart point: the preconditioner hierarchy starts afresh after it, in this
+        run as in any run restored from it, so that both continue bitwise alike."""
+        self.hierarchy.reset()
         part = self.particles
         arrays = {"pos": part.pos, "vel": part.vel, "p": part.p, "number_density": self.number_density,
                   "free_surface": self.free_surface, "inactive": self.inactive, "frozen_pos": self.frozen_pos}
@@ -304,7 +317,8 @@ class Simulation:
         time, step, origin_time, origin_step, origin_dt = (float(v) for v in state["clock"])
         self.time, self.step_index = time, int(step)
         self.clock_origin = (origin_time, int(origin_step), origin_dt)
-        self.cache = NeighbourCache(self.cache.radius, self.cache.skin)
+        self.cache = self.cache.fresh()
+        self.hierarchy.reset()
 
     def sample_probes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.probes.sample(self.particles.pos, self.particles.p, self.particles.kind)

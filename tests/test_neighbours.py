@@ -79,3 +79,29 @@ def test_indices_are_int64_and_rows_sorted():
     assert nbrs.offsets.dtype == np.int64 and nbrs.indices.dtype == np.int64
     for row in as_rows(nbrs):
         assert np.all(np.diff(row) > 0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("count_fraction", [1.0, 0.6, 0.0])
+def test_sublist_equals_a_fresh_search_of_the_first_particles(dim, count_fraction):
+    # the near list of the solver: radius 2.6 cut from a 4.5 list, over the pressure particles
+    pos = perturbed_lattice(dim, 14 if dim == 2 else 7, 0.3, seed=11)
+    wide = fk.neighbours(pos, 4.5)
+    count = int(count_fraction * len(pos))
+    sub = fk.sublist(pos, wide, 2.6, count)
+    assert sub.n == count and sub.radius == 2.6
+    assert_same_lists(sub, brute_force(pos[:count], 2.6))
+    twin = ref.sublist(pos, wide, 2.6, count)
+    np.testing.assert_array_equal(sub.offsets, twin.offsets)
+    np.testing.assert_array_equal(sub.indices, twin.indices)
+
+
+def test_sublist_refuses_a_radius_beyond_its_parent_and_a_bad_count():
+    pos = perturbed_lattice(2, 6, 0.1, seed=1)
+    wide = fk.neighbours(pos, 2.0)
+    with pytest.raises(ValueError, match="exceeds the radius 2.0"):
+        fk.sublist(pos, wide, 2.5)
+    with pytest.raises(ValueError, match=r"count = 37 must lie in \[0, 36\]"):
+        fk.sublist(pos, wide, 1.5, 37)
+    with pytest.raises(ValueError, match="nbrs has 36 rows but pos has 35"):
+        fk.sublist(pos[:35], wide, 1.5)

@@ -52,3 +52,93 @@ def test_nan_right_hand_side_is_refused():
     rhs[0] = np.nan
     with pytest.raises(ppe.PPEError, match="NaN"):
         ppe.solve(matrix, rhs, "cg")
+
+
+def test_v_cycle_is_pyamgs_own_cycle():
+    # the preconditioner without pyamg's residual bookkeeping applies the same cycle
+    matrix, rhs = system()
+    a = (-matrix).tocsr()
+    cycle = ppe.VCycle(a)
+    reference = cycle.hierarchy.aspreconditioner(cycle="V")
+    for seed in range(3):
+        b = np.random.default_rng(seed).normal(size=a.shape[0])
+        np.testing.assert_allclose(cycle(b), reference.matvec(b), rtol=1e-12, atol=1e-12 * np.abs(reference.matvec(b)).max())
+
+
+def shifted_systems():
+    """Systems over changing subsets of one particle set, as in successive solver steps."""
+    pos = perturbed_lattice(2, 24, 0.05, seed=9)
+    nbrs = fk.neighbours(pos, 4.0)
+    n0, lam = fk.reference_lattice(2, 4.0)
+    rng = np.random.default_rng(4)
+    for step in range(6):
+        moved = np.ascontiguousarray(pos + rng.uniform(-0.02, 0.02, size=pos.shape) * step)
+        edge = np.any((moved < 2.0 + 0.1 * step) | (moved > 21.0), axis=1)
+        role = np.where(edge, fk.ROLE_DIRICHLET, fk.ROLE_UNKNOWN).astype(np.int64)
+        matrix, dirichlet = fk.laplacian_matrix(moved, role, np.zeros(len(pos)), nbrs, 4.0, n0, lam)
+        yield matrix, rng.normal(size=matrix.shape[0]) - dirichlet, np.flatnonzero(role == fk.ROLE_UNKNOWN)
+
+
+def test_reused_hierarchy_solves_later_systems_to_tolerance():
+    cache = ppe.HierarchyCache(24 * 24)
+    for matrix, rhs, rows in shifted_systems():
+        solution = ppe.solve(matrix, rhs, "amg", tolerance=1e-10, reuse=(cache, rows))
+        direct = ppe.solve(matrix, rhs, "direct")
+        assert solution.residual <= 1e-10
+        # as in test_solvers_agree: residual 1e-10, condition number below 1e4
+        assert np.abs(solution.pressure - direct.pressure).max() <= 1e-6 * np.abs(direct.pressure).max()
+    # the unknown set changed at every step (the Dirichlet band widens), the hierarchy was kept
+    assert cache.setups < 6
+
+
+def test_hierarchy_is_rebuilt_when_iterations_grow():
+    systems = list(shifted_systems())
+    cache = ppe.HierarchyCache(24 * 24, growth=1.0)
+    first, last = systems[0], systems[-1]
+    baseline = ppe.solve(*first[:2], "amg", tolerance=1e-10, reuse=(cache, first[2])).iterations
+    stale = ppe.solve(*last[:2], "amg", tolerance=1e-10, reuse=(cache, last[2])).iterations
+    assert stale > baseline, "the hierarchy of the first system must serve the last one less well"
+    # with growth 1 that solve needed more than the baseline: the next system sets up anew
+    fresh = ppe.solve(*last[:2], "amg", tolerance=1e-10, reuse=(cache, last[2])).iterations
+    assert cache.setups == 2
+    assert fresh < stale
+
+
+def test_hierarchy_set_up_is_repeatable_and_leaves_numpys_stream_alone():
+    matrix, _ = system()
+    a = (-matrix).tocsr()
+    b = np.random.default_rng(2).normal(size=a.shape[0])
+    np.random.seed(5)
+    expected_draw = np.random.rand()
+    np.random.seed(5)
+    first = ppe.VCycle(a)(b)
+    assert np.random.rand() == expected_draw
+    np.testing.assert_array_equal(ppe.VCycle(a.copy())(b), first)
+
+
+def test_default_tolerance_error_is_far_below_the_pressure_scale(monkeypatch):
+    """The PPE of a running dam break (dx = 10 mm, 40 steps in) solved at the default tolerance
+    against the direct solution: the pressure error bound of the options' documentation."""
+    from mpsval.cases.builtin import builtin_case
+    from mpsval.options import method_options
+    from mpsval.solver import Simulation
+
+    options = method_options("cmps-hs")
+    sim = Simulation(builtin_case("dam-break-lobovsky"), options, 0.01)
+    for _ in range(40):
+        sim.step()
+    captured = {}
+    solve = ppe.solve
+
+    def capture(matrix, rhs, *args, **kwargs):
+        captured.update(matrix=matrix, rhs=rhs, shift=kwargs["compressibility_shift"])
+        return solve(matrix, rhs, *args, **kwargs)
+
+    monkeypatch.setattr(ppe, "solve", capture)
+    sim.step()
+    exact = solve(captured["matrix"], captured["rhs"], "direct", compressibility_shift=captured["shift"]).pressure
+    pressure_scale = 1000.0 * 9.81 * 0.3  # rho g H of the column
+    for solver in ("cg", "amg"):
+        approximate = solve(captured["matrix"], captured["rhs"], solver, options.ppe_tolerance,
+                            compressibility_shift=captured["shift"]).pressure
+        assert np.abs(approximate - exact).max() <= 1e-4 * pressure_scale, solver

@@ -9,7 +9,7 @@ from mpsval.cases import Case
 from mpsval.cases.builtin import builtin_case
 from mpsval.options import PRESETS, method_options
 from mpsval.particles import Rectangle
-from mpsval.solver import Simulation, restrict, simulate
+from mpsval.solver import Simulation, simulate
 
 PRESET_NAMES = sorted(PRESETS)
 
@@ -95,13 +95,20 @@ def test_dam_break_runs_and_keeps_its_fluid(preset):
     assert last.pos[fluid, 0].max() > 0.9
 
 
-def test_restricted_list_matches_a_fresh_search():
+def test_restart_with_a_reused_multigrid_hierarchy_is_bitwise():
+    # state() is a restart point: the hierarchy starts afresh after it in both runs
     case = builtin_case("dam-break-lobovsky")
-    sim = Simulation(case, method_options("mps"), 0.02)
-    pos = sim.particles.pos
-    nbrs = fk.neighbours(pos, 0.08)
-    count = sim.n_pressure
-    sub = restrict(nbrs, count)
-    fresh = fk.neighbours(np.ascontiguousarray(pos[:count]), 0.08)
-    np.testing.assert_array_equal(sub.offsets, fresh.offsets)
-    np.testing.assert_array_equal(sub.indices, fresh.indices)
+    options = method_options("cmps-hs", {"ppe_solver": "amg"})
+    first = Simulation(case, options, 0.02)
+    for _ in range(8):
+        first.step()
+    saved = first.state()
+    for _ in range(8):
+        first.step()
+    assert first.hierarchy.setups >= 2
+    second = Simulation(case, options, 0.02)
+    second.restore(saved)
+    for _ in range(8):
+        second.step()
+    for name in ("pos", "vel", "p"):
+        np.testing.assert_array_equal(getattr(second.particles, name), getattr(first.particles, name))
