@@ -46,9 +46,10 @@ test: $(STAMP)
 vv: $(STAMP)
 	$(BIN)/mpsval vv --profile quick --out reports/vv
 
+# kernels, then the solver at dx = 5 mm and the scaling series to 1.15 M particles: about 20 minutes
 bench: $(STAMP)
-	$(BIN)/python benchmarks/kernels.py
-	$(BIN)/python benchmarks/solver.py
+	$(BIN)/python -u benchmarks/kernels.py
+	$(BIN)/python -u benchmarks/solver.py
 
 # without build isolation, so that the pinned Cython/numpy/setuptools build the sdists (cyarray, compyle, pysph)
 $(PEER_STAMP): $(PEER_REQUIREMENTS)
@@ -64,4 +65,4 @@ bench-peer: $(STAMP) $(PEER_STAMP)
 	$(BIN)/python benchmarks/peer.py --peer-python $(PEER_BIN)/python
 
 clean:
-	rm -rf build $(VENV) reports/vv .pytest_cache
+	rm -rf build $(VENV) $(PEER_VENV) reports/vv reports/bench .pytest_cache

@@ -5,7 +5,8 @@
    search, operators, PPE assembly, PPE solve, Python), PPE iterations per step and the peak
    memory per particle.
 2. Scaling: the same case at dx from 5 mm down to 0.4 mm (about 9.5 k to 1.15 M particles), cost
-   per particle-step and PPE iterations against N for each PPE solver, 1 thread.
+   per particle-step and PPE iterations against N for each PPE solver, 1 thread, over the same
+   early steps of the collapse at every N (the cost of a multigrid set-up is given apart).
 
 Every point runs in a fresh process (so that its peak resident memory is its own: ru_maxrss
 minus the resident size before the case is built, per particle) after a few warm-up steps (the
@@ -60,7 +61,7 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5) -> di
                      on_leave="deactivate")
     n = sim.particles.n
     phases = dict.fromkeys(PHASES, 0.0)
-    iterations = 0
+    iterations = rebuilds = 0
     error = ""
     done = 0
     try:
@@ -71,6 +72,7 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5) -> di
         for done in range(1, steps + 1):
             stats = sim.step()
             iterations += stats.ppe_iterations
+            rebuilds += stats.neighbour_rebuilt
             for name, seconds in stats.seconds.items():
                 phases[name] += seconds
         wall = time.perf_counter() - start
@@ -80,7 +82,10 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5) -> di
     per = 1e6 / (max(done, 1) * n)
     return {"solver": solver, "threads": threads, "dx": dx, "n": n, "steps": done, "time": sim.time,
             "us": wall * per, **{name: seconds * per for name, seconds in phases.items()},
-            "iterations": iterations / max(done, 1), "multigrid_setups": sim.hierarchy.setups - setups if not error else 0,
+            "iterations": iterations / max(done, 1), "neighbour_rebuilds": rebuilds,
+            "multigrid_setups": sim.hierarchy.setups - setups if not error else 0,
+            # one set-up, per particle: what a rebuild of the hierarchy adds to the step it falls in
+            "setup_us": 1e6 * sim.hierarchy.setup_seconds / max(sim.hierarchy.setups, 1) / n,
             "bytes_per_particle": (peak - before) / n, "inactive": int(sim.inactive.sum()), "error": error}
 
 
@@ -93,9 +98,20 @@ def measure(solver: str, threads: int, steps: int, dx: float, warmup: int) -> di
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def scaling_steps(dx: float) -> int:
-    # about 0.3 M particle-steps per point at least, and 3 steps at the least
-    return max(3, round(30 * (0.005 / dx) ** 2))
+#: every scaling point times the same steps of the collapse (steps 3-5 after the release: the
+#: same neighbour-list and multigrid history at every N); the cheap points are repeated and the
+#: least disturbed repetition kept, since one repetition at 10 k particles lasts a fraction of a
+#: second on a shared machine
+SCALING_WARMUP, SCALING_STEPS = 2, 3
+
+
+def scaling_repeats(n: int) -> int:
+    return 5 if n < 50_000 else 3 if n < 500_000 else 1
+
+
+def best_of(repeats: int, solver: str, dx: float) -> dict:
+    rows = [measure(solver, 1, SCALING_STEPS, dx, SCALING_WARMUP) for _ in range(repeats)]
+    return dict(min(rows, key=lambda r: r["us"]), repeats=repeats)
 
 
 def print_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> None:
@@ -134,7 +150,8 @@ def main() -> None:
           f"{args.warmup} warm-up steps, OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}; us per particle-step")
     columns = [("PPE solver", "solver", "<10"), ("thr", "threads", "d"), ("total", "us", ".2f")]
     columns += [(name, name, ".2f") for name in PHASES]
-    columns += [("PPE it/step", "iterations", ".1f"), ("AMG set-ups", "multigrid_setups", "d"),
+    columns += [("PPE it/step", "iterations", ".1f"), ("list rebuilds", "neighbour_rebuilds", "d"),
+                ("AMG set-ups", "multigrid_setups", "d"), ("us/particle per set-up", "setup_us", ".2f"),
                 ("bytes/particle", "bytes_per_particle", ".0f"), ("t end (s)", "time", ".4f")]
     print_table(dam, columns)
     one = fastest["us"]
@@ -147,11 +164,11 @@ def main() -> None:
 
     scaling = []
     for dx in args.scaling_dx:
+        estimated_n = dam[0]["n"] * (0.005 / dx) ** 2
         for solver in SOLVERS:
-            row = None
-            if solver == "direct" and dam[0]["n"] * (0.005 / dx) ** 2 > DIRECT_MAX_PARTICLES:
+            if solver == "direct" and estimated_n > DIRECT_MAX_PARTICLES:
                 continue
-            row = measure(solver, 1, scaling_steps(dx), dx, 2)
+            row = best_of(scaling_repeats(round(estimated_n)), solver, dx)
             scaling.append(row)
             print(f"  scaling: {solver:<6} dx = {dx * 1e3:.2f} mm, {row['n']:>8d} particles: {row['us']:.2f} us, "
                   f"{row['iterations']:.1f} PPE it/step {row['error']}", flush=True)
@@ -163,9 +180,13 @@ def main() -> None:
 
 
 def report_scaling(scaling: list[dict]) -> None:
-    print("\nscaling (1 thread, us per particle-step and PPE iterations per step against N):")
+    print(f"\nscaling (1 thread, steps {SCALING_WARMUP + 1}-{SCALING_WARMUP + SCALING_STEPS} after the release, "
+          "best of the repetitions; us per particle-step and PPE iterations per step against N):")
     columns = [("PPE solver", "solver", "<10"), ("dx (mm)", "dx_mm", ".2f"), ("particles", "n", "d"),
-               ("steps", "steps", "d"), ("us/p-step", "us", ".2f"), ("PPE it/step", "iterations", ".1f"),
+               ("repeats", "repeats", "d"), ("us/p-step", "us", ".2f")]
+    columns += [(name, name, ".2f") for name in PHASES[:4]]
+    columns += [("PPE it/step", "iterations", ".1f"), ("list rebuilds", "neighbour_rebuilds", "d"),
+               ("AMG set-ups", "multigrid_setups", "d"), ("us/particle per set-up", "setup_us", ".2f"),
                ("bytes/particle", "bytes_per_particle", ".0f"), ("vs smallest N", "relative", ".2f")]
     for solver in SOLVERS:
         rows = [dict(r, dx_mm=r["dx"] * 1e3) for r in scaling if r["solver"] == solver]

@@ -7,7 +7,7 @@ module mps_neighbours
   implicit none
   private
 
-  public :: count_neighbours, fill_neighbours, check_csr, count_sublist, fill_sublist
+  public :: count_neighbours, fill_neighbours, check_csr, count_sublist, fill_sublist, running_sum
 
   !> cells are a little larger than the radius so that rounding in the cell index can never
   !> push a particle at exactly the radius two cells away
@@ -157,9 +157,7 @@ contains
       offsets(i) = nfound
     end do
     !$omp end parallel do
-    do i = 1_i8, n
-      offsets(i) = offsets(i) + offsets(i - 1_i8)
-    end do
+    call running_sum(offsets)
   end subroutine count_neighbours
 
   !> Neighbour indices for the offsets of count_neighbours, each row in ascending order.
@@ -237,9 +235,7 @@ contains
       sub_offsets(i) = kept
     end do
     !$omp end parallel do
-    do i = 1_i8, m
-      sub_offsets(i) = sub_offsets(i) + sub_offsets(i - 1_i8)
-    end do
+    call running_sum(sub_offsets)
   end subroutine count_sublist
 
   !> Fill pass of count_sublist: the kept indices, in the order of the parent rows (ascending).
@@ -289,6 +285,15 @@ contains
     if (.not. (radius > 0.0_dp .and. ieee_is_finite(radius))) info = info_bad_radius
     if (m < 0_i8 .or. m > n) info = info_bad_csr
   end function sublist_arguments
+
+  !> Row counts (in offsets(1:)) turned into CSR offsets, in place: offsets(k) += offsets(k-1).
+  pure subroutine running_sum(offsets)
+    integer(i8), intent(inout) :: offsets(0:)
+    integer(i8) :: k
+    do k = 1_i8, ubound(offsets, 1, kind=i8)
+      offsets(k) = offsets(k) + offsets(k - 1_i8)
+    end do
+  end subroutine running_sum
 
   !> Ascending sort of a row made of ascending runs a(run_end(k-1)+1 : run_end(k)), k = 1..nrun
   !> (one per cell): neighbouring runs are merged pairwise until one is left.

@@ -6,6 +6,7 @@ module mps_ppe
   use mps_kinds, only: dp, i8, info_ok, info_coincident, info_bad_role, info_bad_csr
   use mps_weight, only: weight
   use mps_operators, only: number_density_rate
+  use mps_neighbours, only: running_sum
   implicit none
   private
 
@@ -86,9 +87,7 @@ contains
       end do
     end do
     !$omp end parallel do
-    do row = 1_i8, nunknown
-      row_ptr(row) = row_ptr(row) + row_ptr(row - 1_i8)
-    end do
+    call running_sum(row_ptr)
   end subroutine count_laplacian_matrix
 
   !> Entries of the Eq. 6 Laplacian matrix, 2 Ds / (n0 lambda) [w_ij (j /= i), -sum_j w_ij (j = i)],

@@ -10,6 +10,7 @@ solution and is refused with a message instead of being solved.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,20 +89,33 @@ class HierarchyCache:
     that becomes an unknown later is preconditioned at the right scale). A later system over the
     unknowns ``rows`` is preconditioned by S^T M S, S the injection of ``rows`` into the ``size``
     slots: symmetric positive definite whatever the rows, so CG still converges, only more slowly
-    as the flow departs from the step of the set-up. The hierarchy is rebuilt once a solve needs
-    more than ``growth`` times the iterations of the solve right after the last set-up.
+    as the flow departs from the step of the set-up.
+
+    The hierarchy is rebuilt once the iterations spent beyond those of the solve right after the
+    set-up add up to the cost of a set-up (the rent-or-buy rule: at most twice the cost of the best
+    fixed rebuild interval). That cost is counted in iterations, so that the schedule, and the
+    run, do not depend on the machine's speed: ``setup_cost`` = 25, measured on the dam break at
+    dx = 5 mm (pyamg's set-up 26 ms, one CG iteration with its V-cycle 1.05 ms; in the solver, with
+    the padded system and the per-solve overheads, 44 ms and about 1.5 ms; both grow as N). A
+    rule of rebuilding once a solve needs 1.5 times the first one's iterations set up every 5
+    steps there (94 set-ups in 500 steps; 65 with this rule, 7.45 against 6.53 us per
+    particle-step in benchmarks/solver.py).
     """
 
-    def __init__(self, size: int, growth: float = 1.5):
+    def __init__(self, size: int, setup_cost: float = 25.0):
         self.size = int(size)
-        self.growth = float(growth)
+        self.setup_cost = float(setup_cost)
         self._hierarchy = None
         self._baseline: int | None = None
+        self._excess = 0
         self.setups = 0
+        self.setup_seconds = 0.0  # wall clock, for benchmarks only: no decision depends on it
 
     def preconditioner(self, a: sp.csr_matrix, rows: np.ndarray) -> spla.LinearOperator:
         if self._hierarchy is None:
+            start = time.perf_counter()
             self._hierarchy = VCycle(padded_system(a, rows, self.size))
+            self.setup_seconds += time.perf_counter() - start
             self._baseline = None
             self.setups += 1
         hierarchy, slots = self._hierarchy, np.zeros(self.size)
@@ -118,8 +132,10 @@ class HierarchyCache:
 
     def record(self, iterations: int) -> None:
         if self._baseline is None:
-            self._baseline = max(iterations, 1)
-        elif iterations > self.growth * self._baseline:
+            self._baseline, self._excess = iterations, 0
+            return
+        self._excess += max(iterations - self._baseline, 0)
+        if self._excess >= self.setup_cost:
             self._hierarchy = None
 
 

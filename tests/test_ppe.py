@@ -93,12 +93,12 @@ def test_reused_hierarchy_solves_later_systems_to_tolerance():
 
 def test_hierarchy_is_rebuilt_when_iterations_grow():
     systems = list(shifted_systems())
-    cache = ppe.HierarchyCache(24 * 24, growth=1.0)
+    cache = ppe.HierarchyCache(24 * 24, setup_cost=1)
     first, last = systems[0], systems[-1]
     baseline = ppe.solve(*first[:2], "amg", tolerance=1e-10, reuse=(cache, first[2])).iterations
     stale = ppe.solve(*last[:2], "amg", tolerance=1e-10, reuse=(cache, last[2])).iterations
     assert stale > baseline, "the hierarchy of the first system must serve the last one less well"
-    # with growth 1 that solve needed more than the baseline: the next system sets up anew
+    # a set-up costing one iteration is repaid by the first extra iteration: the next system sets up anew
     fresh = ppe.solve(*last[:2], "amg", tolerance=1e-10, reuse=(cache, last[2])).iterations
     assert cache.setups == 2
     assert fresh < stale

@@ -1,0 +1,112 @@
+"""Before and after: the solver's cost breakdown at a baseline commit against the working tree.
+
+The baseline is checked out as a git worktree under ``build/baseline-<rev>`` and installed
+(``pip install --target``, no build isolation, the main venv's build tools) beside it; then the
+same measurement runs alternately in the baseline and in the working tree, ``--rounds`` times,
+each in a fresh interpreter: the 2-D Lobovsky dam break with cmps-hs at dx = 5 mm, ``--steps``
+steps from the start, 1 thread, each code with its own default options unless ``--option``
+gives some (as ``name=value``, JSON values). The best round of each is printed (the machine is
+shared: the least disturbed round is the closest to the code's own cost), with the ratio.
+
+    python benchmarks/compare.py --baseline 90df2c2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PHASES = ("neighbours", "operators", "ppe_assembly", "ppe_solve", "python")
+
+#: run by each interpreter; uses only the API both sides share
+MEASURE = """
+import json, sys, time
+from mpsval import kernels as fk
+from mpsval.cases.builtin import builtin_case
+from mpsval.options import method_options
+from mpsval.solver import Simulation
+steps, overrides = int(sys.argv[1]), json.loads(sys.argv[2])
+fk.set_threads(1)
+options = method_options("cmps-hs", overrides)
+sim = Simulation(builtin_case("dam-break-lobovsky"), options, 0.005, on_leave="deactivate")
+phases, iterations = {}, 0
+start = time.perf_counter()
+for _ in range(steps):
+    stats = sim.step()
+    iterations += stats.ppe_iterations
+    for name, seconds in stats.seconds.items():
+        phases[name] = phases.get(name, 0.0) + seconds
+wall = time.perf_counter() - start
+per = 1e6 / (steps * sim.particles.n)
+print(json.dumps({"us": wall * per, "iterations": iterations / steps, "time": sim.time,
+                  "solver": options.ppe_solver, "tolerance": options.ppe_tolerance,
+                  **{name: seconds * per for name, seconds in phases.items()}}))
+"""
+
+
+def install_baseline(rev: str) -> Path:
+    """The baseline's package directory (built once per revision)."""
+    tree = ROOT / "build" / f"baseline-{rev}"
+    site = tree / "site"
+    if (site / "mpsval").is_dir():
+        return site
+    if not tree.is_dir():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev], check=True)
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-build-isolation", "--no-deps",
+                    "--target", str(site), str(tree)], check=True)
+    return site
+
+
+def measure(site: Path | None, steps: int, overrides: dict) -> dict:
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env.setdefault("OMP_WAIT_POLICY", "passive")
+    if site is not None:
+        env["PYTHONPATH"] = str(site)
+        cwd = site  # so that the working tree's mpsval/ is not found first
+    else:
+        cwd = ROOT
+    done = subprocess.run([sys.executable, "-c", MEASURE, str(steps), json.dumps(overrides)], env=env, cwd=cwd,
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"measurement failed ({'baseline' if site else 'working tree'}):\n{done.stderr}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--baseline", required=True, help="git revision to compare against")
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--option", action="append", default=[], help="name=value (JSON value), both sides")
+    args = parser.parse_args()
+    overrides = {}
+    for item in args.option:
+        name, _, value = item.partition("=")
+        overrides[name] = json.loads(value)
+    site = install_baseline(args.baseline)
+    best: dict[str, dict] = {}
+    for _ in range(args.rounds):
+        for label, where in ((f"baseline {args.baseline}", site), ("working tree", None)):
+            result = measure(where, args.steps, overrides)
+            if label not in best or result["us"] < best[label]["us"]:
+                best[label] = result
+    print(f"dam break (Lobovsky), cmps-hs, dx = 5 mm, {args.steps} steps from the start, 1 thread, "
+          f"best of {args.rounds} alternating rounds; us per particle-step")
+    header = f"{'code':<22}{'PPE solver':>11}{'tolerance':>10}{'total':>8}" + "".join(f"{p:>14}" for p in PHASES) \
+        + f"{'PPE it/step':>13}{'t end (s)':>11}"
+    print(header)
+    print("-" * len(header))
+    for label, r in best.items():
+        print(f"{label:<22}{r['solver']:>11}{r['tolerance']:>10.0e}{r['us']:>8.2f}"
+              + "".join(f"{r.get(p, 0.0):>14.2f}" for p in PHASES) + f"{r['iterations']:>13.1f}{r['time']:>11.4f}")
+    before, after = best.values()
+    print(f"\nbaseline / working tree: {before['us'] / after['us']:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
