@@ -25,7 +25,14 @@ PHASES = ("neighbours", "operators", "ppe_assembly", "ppe_solve", "python")
 
 #: run by each interpreter; uses only the API both sides share
 MEASURE = """
-import json, sys, time
+import json, os, sys, time
+baseline = os.environ.get("MPSVAL_BASELINE_SITE")
+if baseline:
+    # the venv's editable install of the working tree sits first on sys.meta_path: step around it
+    sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith("_mpsval_editable")]
+    sys.path.insert(0, baseline)
+import mpsval
+assert (os.path.dirname(mpsval.__file__) == os.path.join(baseline, "mpsval")) if baseline else True, mpsval.__file__
 from mpsval import kernels as fk
 from mpsval.cases.builtin import builtin_case
 from mpsval.options import method_options
@@ -66,9 +73,10 @@ def measure(site: Path | None, steps: int, overrides: dict) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1")
     env.setdefault("OMP_WAIT_POLICY", "passive")
     if site is not None:
-        env["PYTHONPATH"] = str(site)
+        env["MPSVAL_BASELINE_SITE"] = str(site)
         cwd = site  # so that the working tree's mpsval/ is not found first
     else:
+        env.pop("MPSVAL_BASELINE_SITE", None)
         cwd = ROOT
     done = subprocess.run([sys.executable, "-c", MEASURE, str(steps), json.dumps(overrides)], env=env, cwd=cwd,
                           capture_output=True, text=True, check=False)
