@@ -64,8 +64,10 @@ def install_baseline(rev: str) -> Path:
         return site
     if not tree.is_dir():
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev], check=True)
+    # meson and ninja are the venv's, found on PATH as under make
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-build-isolation", "--no-deps",
-                    "--target", str(site), str(tree)], check=True)
+                    "--target", str(site), str(tree)], check=True, env=env)
     return site
 
 
