@@ -13,10 +13,10 @@ import time
 
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from mpsval import kernels as fk  # noqa: E402
-from mpsval import reference as ref  # noqa: E402
+from mpsval import kernels as fk
+from mpsval import reference as ref
 
 RE_N, RE_LAP = 2.1, 4.0
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
-import pandas as pd  # noqa: E402
+import pandas as pd
 
 PHASES = ("neighbours", "operators", "ppe_assembly", "ppe_solve", "python")
 SOLVERS = ("direct", "cg", "amg")

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
+import tomllib
 
 from mpsval.cases import Case, Gauge
 from mpsval.options import OptionError, method_options

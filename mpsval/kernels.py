@@ -195,7 +195,7 @@ def sublist(pos, nbrs: Neighbours, radius, count: int | None = None) -> Neighbou
     pos = positions(pos)
     if not isinstance(nbrs, Neighbours):
         raise TypeError(f"nbrs must be a Neighbours list, got {type(nbrs).__name__}")
-    n, dim = pos.shape
+    n = pos.shape[0]
     if nbrs.n != n:
         raise ValueError(f"nbrs has {nbrs.n} rows but pos has {n} particles")
     radius = positive("radius", radius)

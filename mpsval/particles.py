@@ -54,7 +54,7 @@ class Particles:
         """Fluid and wall particles: those that carry a pressure."""
         return int(np.count_nonzero(self.kind != KIND_DUMMY))
 
-    def copy(self) -> "Particles":
+    def copy(self) -> Particles:
         return Particles(self.pos.copy(), self.vel.copy(), self.p.copy(), self.kind.copy(), self.ids.copy())
 
 

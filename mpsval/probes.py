@@ -27,7 +27,7 @@ class ProbeSet:
     nearest_wall: np.ndarray  # particle index of the wall particle nearest each gauge
 
     @classmethod
-    def create(cls, gauges, pos: np.ndarray, kind: np.ndarray, l0: float) -> "ProbeSet":
+    def create(cls, gauges, pos: np.ndarray, kind: np.ndarray, l0: float) -> ProbeSet:
         points = np.array([g.position for g in gauges], dtype=np.float64).reshape(-1, pos.shape[1])
         walls = np.flatnonzero(kind == KIND_WALL)
         nearest = np.zeros(len(points), dtype=np.int64)

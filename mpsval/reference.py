@@ -13,7 +13,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from mpsval.kernels import KIND_DUMMY, KIND_FLUID, ROLE_DIRICHLET, ROLE_EXCLUDED, ROLE_UNKNOWN, Neighbours
+from mpsval.kernels import (
+    KIND_DUMMY,
+    KIND_FLUID,
+    ROLE_DIRICHLET,
+    ROLE_EXCLUDED,
+    ROLE_UNKNOWN,
+    Neighbours,
+)
 
 
 def weight(r, re) -> np.ndarray:

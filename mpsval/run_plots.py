@@ -8,11 +8,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
 
-from mpsval import run_archive as ra  # noqa: E402
-from mpsval.kernels import KIND_DUMMY  # noqa: E402
+from mpsval import run_archive as ra
+from mpsval.kernels import KIND_DUMMY
 
 
 def plot_probes(run_dir: Path, out: Path) -> Path:

@@ -23,10 +23,10 @@ def summary(run_dir: Path) -> str:
     with ra.open_particles(run_dir) as ds:
         attrs = ds.attrs
         kinds = ds["kind"].values
-        lines += [f"case            {attrs.get('mpsval_case')}  method {attrs.get('mpsval_method')}  "
-                  f"dx {attrs.get('mpsval_dx')} m  t_end {attrs.get('mpsval_t_end')} s",
-                  f"particles       {kinds.size} ({int((kinds == 0).sum())} fluid, {int((kinds == 1).sum())} wall, "
-                  f"{int((kinds == 2).sum())} dummy)"]
+        lines += [(f"case            {attrs.get('mpsval_case')}  method {attrs.get('mpsval_method')}  "
+                  f"dx {attrs.get('mpsval_dx')} m  t_end {attrs.get('mpsval_t_end')} s"),
+                  (f"particles       {kinds.size} ({int((kinds == 0).sum())} fluid, {int((kinds == 1).sum())} wall, "
+                  f"{int((kinds == 2).sum())} dummy)")]
         snapshots = ds.sizes["time"]
         last = float(ds["time"][-1]) if snapshots else float("nan")
         lines.append(f"snapshots       {snapshots} complete, last at t = {last:.6g} s (step "

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from mpsval import kernels as fk
 from mpsval import run_archive as ra
-from mpsval.cases import Case
 from mpsval.casefile import case_to_toml, check_geometry, load_case
+from mpsval.cases import Case
 from mpsval.options import method_options
 from mpsval.solver import OutputSchedule, Simulation, SimulationError, finished, resolve
 

@@ -23,7 +23,6 @@ from mpsval.options import MethodOptions, method_options, ppe_source_sign
 from mpsval.particles import Particles, wall_layers
 from mpsval.probes import ProbeSet
 
-
 #: what to do with a fluid particle that leaves the domain
 ON_LEAVE = ("stop", "deactivate")
 

@@ -6,8 +6,8 @@ import textwrap
 
 import pytest
 
-from mpsval.cases.builtin import builtin_case, builtin_names
 from mpsval.casefile import CaseFileError, case_to_toml, load_case, parse_case
+from mpsval.cases.builtin import builtin_case, builtin_names
 from mpsval.cli import main
 
 VALID = textwrap.dedent("""
@@ -115,7 +115,7 @@ def test_refusal_from_a_real_process_has_no_traceback(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(MALFORMED["misspelt tank key"][0])
     result = subprocess.run([sys.executable, "-m", "mpsval.cli", "run", str(path), "--out", str(tmp_path / "run")],
-                            capture_output=True, text=True)
+                            capture_output=True, text=True, check=False)
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "widht" in result.stderr
     assert not (tmp_path / "run").exists()

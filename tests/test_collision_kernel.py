@@ -6,7 +6,6 @@ from mpsval import kernels as fk
 from mpsval import reference as ref
 
 
-
 def test_collision_matches_twin(cloud):
     pos, kind = cloud["pos"], cloud["kind"]
     nbrs = fk.neighbours(pos, 1.0)

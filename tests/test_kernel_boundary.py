@@ -7,10 +7,9 @@ import textwrap
 
 import numpy as np
 import pytest
+from conftest import perturbed_lattice
 
 from mpsval import kernels as fk
-
-from conftest import perturbed_lattice
 
 
 @pytest.fixture
@@ -114,7 +113,7 @@ def test_wrong_dtype(lattice):
 
 
 def test_wrong_shape(lattice):
-    pos, nbrs, n0, lam = lattice
+    pos, nbrs, n0, _ = lattice
     with pytest.raises(ValueError, match="dim 2 or 3"):
         fk.neighbours(np.zeros((10, 4)), 1.0)
     with pytest.raises(ValueError, match="dim 2 or 3"):
@@ -138,7 +137,7 @@ def test_non_contiguous(lattice):
 
 
 def test_bad_radius_and_constants(lattice):
-    pos, nbrs, n0, lam = lattice
+    pos, nbrs, n0, _ = lattice
     for radius in (-1.0, 0.0, np.nan, np.inf):
         with pytest.raises(ValueError, match="radius must be positive"):
             fk.neighbours(pos, radius)

@@ -3,11 +3,10 @@ twins, and the lattice sum that normalises them."""
 
 import numpy as np
 import pytest
+from test_kernels import RE_OVER_L0, assert_close
 
 from mpsval import kernels as fk
 from mpsval import reference as ref
-
-from test_kernels import RE_OVER_L0, assert_close
 
 
 @pytest.fixture(params=RE_OVER_L0)

@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import perturbed_lattice
 
 from mpsval import kernels as fk
 from mpsval import reference as ref
-
-from conftest import perturbed_lattice
 
 
 def brute_force(pos, radius):

@@ -2,7 +2,14 @@
 
 import pytest
 
-from mpsval.options import CHOICES, PRESETS, MethodOptions, OptionError, method_options, ppe_source_sign
+from mpsval.options import (
+    CHOICES,
+    PRESETS,
+    MethodOptions,
+    OptionError,
+    method_options,
+    ppe_source_sign,
+)
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))

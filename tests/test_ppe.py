@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import perturbed_lattice
 
 from mpsval import kernels as fk
 from mpsval import ppe
-
-from conftest import perturbed_lattice
 
 
 def system(dirichlet_band: bool = True):
@@ -56,7 +55,7 @@ def test_nan_right_hand_side_is_refused():
 
 def test_v_cycle_is_pyamgs_own_cycle():
     # the preconditioner without pyamg's residual bookkeeping applies the same cycle
-    matrix, rhs = system()
+    matrix, _ = system()
     a = (-matrix).tocsr()
     cycle = ppe.VCycle(a)
     reference = cycle.hierarchy.aspreconditioner(cycle="V")

@@ -8,9 +8,9 @@ that archive alone (:mod:`mpsval.vv.summary`), so `mpsval report` can rebuild th
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable
 
 import xarray as xr
 

@@ -12,8 +12,8 @@ figures are scale-free:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import xarray as xr
@@ -35,7 +35,7 @@ class Method:
 
     concern: str
     value: str
-    force: Callable[["Cloud"], np.ndarray]
+    force: Callable[[Cloud], np.ndarray]
     #: whether its pair forces are equal and opposite (linear) and also radial (angular)
     antisymmetric: bool
     radial: bool
@@ -55,7 +55,7 @@ class Cloud:
         return self.stencil.pos
 
     @classmethod
-    def build(cls, dim: int, count: int, seed: int) -> "Cloud":
+    def build(cls, dim: int, count: int, seed: int) -> Cloud:
         pos = random_cloud(dim, count, seed)
         l0 = count ** (-1.0 / dim)
         rng = np.random.default_rng([seed, dim, count])

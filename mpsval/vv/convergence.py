@@ -15,8 +15,8 @@ are recorded as a signature.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import xarray as xr
@@ -24,7 +24,13 @@ import xarray as xr
 from mpsval import kernels as fk
 from mpsval.vv import distributions as dist
 from mpsval.vv.manufactured import VectorField
-from mpsval.vv.operators import OPERATORS, Operator, Stencil, consistency_ratio, relative_errors
+from mpsval.vv.operators import (
+    OPERATORS,
+    Operator,
+    Stencil,
+    consistency_ratio,
+    relative_errors,
+)
 
 #: kernel radii of the study (Koshizuka & Oka 1996 use 2.1 and 4.0 in 2-D; 3.1 in between)
 RE_OVER_L0 = (2.1, 3.1, 4.0)
@@ -220,7 +226,7 @@ def assess(ds: xr.Dataset) -> xr.Dataset:
     expected = _expected_orders(ds, by_name)
     gated = np.isfinite(low)[None, :, :, None]
     order_l2, order_linf = orders["l2"].values, orders["linf"].values
-    within = lambda order: (order >= low[None, :, :, None]) & (order <= high[None, :, :, None])  # noqa: E731
+    within = lambda order: (order >= low[None, :, :, None]) & (order <= high[None, :, :, None])
     check = np.where(gated, np.where(within(order_l2) & within(order_linf), PASS, MISS), NOT_GATED).astype(np.int8)
     dims4 = ("space_dim", "operator", "distribution", "re_over_l0")
     return ds.assign(

@@ -11,8 +11,8 @@ method uses, has a label in parentheses instead.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -35,7 +35,7 @@ class Stencil:
     sum_inv_r: float
 
     @classmethod
-    def build(cls, pos: np.ndarray, nbrs: fk.Neighbours, re_over_l0: float, l0: float) -> "Stencil":
+    def build(cls, pos: np.ndarray, nbrs: fk.Neighbours, re_over_l0: float, l0: float) -> Stencil:
         dim = pos.shape[1]
         n0, lam = fk.reference_lattice(dim, re_over_l0, l0)
         return cls(pos, nbrs, re_over_l0 * l0, n0, lam, fk.lattice_inverse_distance_sum(dim, re_over_l0, l0))

@@ -12,11 +12,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on the build machines
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
 
-from mpsval.archive import read_vv_archive  # noqa: E402
+from mpsval.archive import read_vv_archive
 
 SUMMARY_NAME = "summary.md"
 PLOT_DIR = "plots"
@@ -54,10 +54,10 @@ def _header(attrs: dict, archive_name: str) -> list[str]:
     return [
         "# mpsval V&V summary", "",
         f"- source: {attrs.get('source')}",
-        f"- created: {attrs.get('date_created')}, profile `{attrs.get('profile')}`, OpenMP threads "
-        f"{attrs.get('omp_threads_used')} (of {attrs.get('omp_max_threads')})",
-        f"- archive: `{archive_name}` (groups `/convergence`, `/conservation`); this file and the plots "
-        f"are rebuilt from it by `mpsval report`",
+        (f"- created: {attrs.get('date_created')}, profile `{attrs.get('profile')}`, OpenMP threads "
+        f"{attrs.get('omp_threads_used')} (of {attrs.get('omp_max_threads')})"),
+        (f"- archive: `{archive_name}` (groups `/convergence`, `/conservation`); this file and the plots "
+        f"are rebuilt from it by `mpsval report`"),
         f"- reference: {attrs.get('references')}", "",
     ]
 
@@ -70,9 +70,9 @@ def _gates(conv: xr.Dataset) -> list[str]:
     checks = conv.order_check
     passed, missed = int((checks == 1).sum()), int((checks == 0).sum())
     lines = ["## Order checks", "",
-             f"{passed + missed} gated cases (regular lattice): {passed} pass, {missed} miss. A case passes when "
+             (f"{passed + missed} gated cases (regular lattice): {passed} pass, {missed} miss. A case passes when "
              "both observed orders (L2 and L-infinity, least squares over the three finest levels) lie in the "
-             "accepted range. Rules:", ""]
+             "accepted range. Rules:"), ""]
     lines += [f"- {rule}" for rule in dict.fromkeys(conv.order_rule.values.ravel())]
     if missed:
         lines += ["", "Misses:", ""]
@@ -115,10 +115,10 @@ def _consistency(conv: xr.Dataset) -> list[str]:
     header = ["operator", "field"] + [f"{_dim_label(d)} re/l0={r:g}" for d in conv.space_dim.values
                                       for r in conv.re_over_l0.values]
     lines = ["## Consistency ratios (regular lattice)", "",
-             "discrete / exact on the interior of the regular lattice for polynomial fields (least-squares "
+             ("discrete / exact on the interior of the regular lattice for polynomial fields (least-squares "
              "factor; `± x` is the relative residual that no scalar factor explains). Exact values: gradient "
              "of the linear scalar, Laplacian of the quadratic scalar, -n0 div u of the linear velocity for "
-             "Dn/Dt, div(2 nu S) of the quadratic velocities for the viscous terms (nu lap u when solenoidal).",
+             "Dn/Dt, div(2 nu S) of the quadratic velocities for the viscous terms (nu lap u when solenoidal)."),
              ""]
     lines += _table(header, _ratio_rows(conv, "consistency_ratio", "consistency_residual"))
     lines += ["", "### Findings and what was done", ""]
@@ -130,9 +130,9 @@ def _consistency(conv: xr.Dataset) -> list[str]:
             continue
         lines.append(f"- `{op}` ({conv.option.sel(operator=op).item()}): {conv.note.sel(operator=op).item()}")
     lines += ["", "### Positions that are not binary fractions", "",
-              "The same ratios on a lattice whose spacing is not a binary fraction (unit box): neighbours at "
+              ("The same ratios on a lattice whose spacing is not a binary fraction (unit box): neighbours at "
               "exactly r = re (re/l0 = 4) then enter or not by round-off. Rows that differ from the table "
-              "above:", ""]
+              "above:"), ""]
     differs = (abs(conv.rounded_consistency_ratio - conv.consistency_ratio) > exact) | \
               (conv.rounded_consistency_residual > exact + conv.consistency_residual)
     rows = [row for row, check in zip(_ratio_rows(conv, "rounded_consistency_ratio", "rounded_consistency_residual"),
@@ -144,9 +144,9 @@ def _consistency(conv: xr.Dataset) -> list[str]:
 
 def _convergence(conv: xr.Dataset, plot_names: dict[str, str]) -> list[str]:
     lines = ["## Convergence", "",
-             f"Relative errors over interior particles (farther than {conv.attrs.get('edge_margin')} from the "
+             (f"Relative errors over interior particles (farther than {conv.attrs.get('edge_margin')} from the "
              f"faces of the box {conv.attrs.get('box')}), refinement at fixed re/l0. Distributions skipped: "
-             f"{conv.attrs.get('distributions_skipped')}.", ""]
+             f"{conv.attrs.get('distributions_skipped')}."), ""]
     for op in conv.operator.values:
         one = conv.sel(operator=op)
         lines += [f"### `{op}`: {one.option.item()}, {one.equation.item()}", "",
@@ -174,9 +174,9 @@ def _convergence(conv: xr.Dataset, plot_names: dict[str, str]) -> list[str]:
 def _conservation(cons: xr.Dataset) -> list[str]:
     bound = float(cons.conserved_bound)
     lines = ["## Momentum conservation (random clouds)", "",
-             f"|sum F_i| / sum |F_i| and |sum r_i x F_i| / sum |r_i| |F_i| on a random cloud "
+             (f"|sum F_i| / sum |F_i| and |sum r_i x F_i| / sum |r_i| |F_i| on a random cloud "
              f"({cons.attrs.get('cloud')}), re/l0 = {cons.attrs.get('re_over_l0')}; conserved means <= {bound:g}. "
-             "The standard gradient is the negative control.", ""]
+             "The standard gradient is the negative control."), ""]
     rows = []
     for dim in cons.space_dim.values:
         for method in cons.method.values:
@@ -184,7 +184,7 @@ def _conservation(cons: xr.Dataset) -> list[str]:
             linear, angular = one.pairwise_linear_momentum.item(), one.pairwise_angular_momentum.item()
             pairs = ("antisymmetric" if one.pairs_antisymmetric.item() else "not antisymmetric") + \
                     (", radial" if one.pairs_radial.item() else "")
-            verdict = lambda x: "conserved" if x <= bound else "not conserved"  # noqa: E731
+            verdict = lambda x: "conserved" if x <= bound else "not conserved"
             rows.append([_dim_label(dim), f"{one.concern.item()} = {one.option_value.item()}",
                          str(int(one.particles.item())), f"{linear:.2e} ({verdict(linear)})",
                          f"{angular:.2e} ({verdict(angular)})", pairs])
