@@ -98,8 +98,8 @@ class HierarchyCache:
     dx = 5 mm (pyamg's set-up 26 ms, one CG iteration with its V-cycle 1.05 ms; in the solver, with
     the padded system and the per-solve overheads, 44 ms and about 1.5 ms; both grow as N). A
     rule of rebuilding once a solve needs 1.5 times the first one's iterations set up every 5
-    steps there (94 set-ups in 500 steps; 65 with this rule, 7.45 against 6.53 us per
-    particle-step in benchmarks/solver.py).
+    steps there (94 set-ups in the 500 steps of benchmarks/solver.py at 14.5 iterations a step;
+    65 with this rule, at 14.8).
     """
 
     def __init__(self, size: int, setup_cost: float = 25.0):
