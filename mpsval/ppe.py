@@ -92,8 +92,8 @@ class HierarchyCache:
     as the flow departs from the step of the set-up.
 
     The hierarchy is rebuilt once the iterations spent beyond those of the solve right after the
-    set-up add up to the cost of a set-up (the rent-or-buy rule: at most twice the cost of the best
-    fixed rebuild interval). That cost is counted in iterations, so that the schedule, and the
+    set-up add up to the cost of a set-up (the rent-or-buy rule of online algorithms: what staleness
+    has cost is never let grow past what a fresh set-up would have cost). That cost is counted in iterations, so that the schedule, and the
     run, do not depend on the machine's speed: ``setup_cost`` = 25, measured on the dam break at
     dx = 5 mm (pyamg's set-up 26 ms, one CG iteration with its V-cycle 1.05 ms; in the solver, with
     the padded system and the per-solve overheads, 44 ms and about 1.5 ms; both grow as N). A
