@@ -12,7 +12,7 @@ export PATH := $(BIN):$(PATH)
 # spinning OpenMP threads make 2 threads slower than 1 on a busy machine
 export OMP_WAIT_POLICY ?= passive
 
-.PHONY: all test vv bench bench-peer clean gfortran install
+.PHONY: all test lint vv bench bench-peer clean gfortran install
 
 all: test
 
@@ -39,7 +39,16 @@ $(STAMP): pyproject.toml requirements.txt meson.build fortran/meson.build | gfor
 
 install: $(STAMP)
 
-test: $(STAMP)
+# ruff, then the import contract of pyproject.toml. lint-imports runs with -S so that the editable
+# install's import hook (which hides the source files from import-linter) is not loaded.
+lint: $(STAMP)
+	$(BIN)/ruff check mpsval tests benchmarks
+	site=$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])'); \
+	$(BIN)/python -S -c "import sys; sys.path[:0] = ['$(CURDIR)', '$$site']; \
+	  from importlinter.cli import lint_imports_command; sys.argv = ['lint-imports', '--no-cache']; \
+	  sys.exit(lint_imports_command())"
+
+test: lint
 	$(BIN)/python -m pytest
 
 # the quick profile (about a minute on 2 cores) keeps a fresh-clone `make vv` well under 10 minutes

@@ -15,8 +15,8 @@ os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 import numpy as np
 
-from mpsval import kernels as fk
-from mpsval import reference as ref
+from mpsval.kernels import compiled as fk
+from mpsval.kernels import twins as ref
 
 RE_N, RE_LAP = 2.1, 4.0
 

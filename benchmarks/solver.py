@@ -49,10 +49,10 @@ def resident_bytes() -> int:
 
 def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5) -> dict:
     """Runs the dam break in this process; cost in us per particle-step (wall clock)."""
-    from mpsval import kernels as fk
     from mpsval.cases.builtin import builtin_case
-    from mpsval.options import method_options
-    from mpsval.solver import Simulation, SimulationError
+    from mpsval.kernels import compiled as fk
+    from mpsval.method.options import method_options
+    from mpsval.method.step import Simulation, SimulationError
 
     fk.set_threads(threads)
     before = resident_bytes()
@@ -69,15 +69,16 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5) -> di
             sim.step()
         setups = sim.hierarchy.setups
         start = time.perf_counter()
-        for done in range(1, steps + 1):
+        for _ in range(steps):
             stats = sim.step()
+            done += 1
             iterations += stats.ppe_iterations
             rebuilds += stats.neighbour_rebuilt
             for name, seconds in stats.seconds.items():
                 phases[name] += seconds
         wall = time.perf_counter() - start
     except SimulationError as failure:
-        error, wall, done = str(failure), math.nan, max(done - 1, 0)
+        error, wall = str(failure), math.nan
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     per = 1e6 / (max(done, 1) * n)
     return {"solver": solver, "threads": threads, "dx": dx, "n": n, "steps": done, "time": sim.time,
@@ -211,7 +212,7 @@ def report_scaling(scaling: list[dict]) -> None:
 def write_netcdf(path: Path, dam: list[dict], scaling: list[dict]) -> None:
     import xarray as xr
 
-    from mpsval.archive import provenance
+    from mpsval.io.provenance import provenance
 
     def dataset(rows: list[dict], title: str) -> xr.Dataset:
         frame = pd.DataFrame(rows)

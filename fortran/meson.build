@@ -15,11 +15,14 @@ concern_modules = files(
   'mps_api.f90',
 )
 
+# gfortran's names; another compiler gets whichever of them it understands
+fortran_flags = meson.get_compiler('fortran').get_supported_arguments(['-fimplicit-none', '-ffree-line-length-none'])
+
 py.extension_module('_kernels',
   [concern_modules, kernels_source, meson.project_source_root() / incdir_f2py / 'fortranobject.c'],
   include_directories: np_inc,
   dependencies: [py_dep, omp_dep],
-  fortran_args: ['-fimplicit-none', '-ffree-line-length-none'],
+  fortran_args: fortran_flags,
   link_language: 'fortran',
   install: true,
   subdir: 'mpsval',

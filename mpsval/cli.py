@@ -38,13 +38,13 @@ def command_vv(args: argparse.Namespace) -> int:
 
 
 def command_report(args: argparse.Namespace) -> int:
-    from mpsval.vv import campaign, summary
+    from mpsval.vv import campaign, report
 
     path = args.vv_dir / campaign.ARCHIVE_NAME
     if not path.is_file():
         print(f"mpsval report: no V&V archive {path} (run `mpsval vv --out {args.vv_dir}` first)", file=sys.stderr)
         return 1
-    print(f"wrote {summary.write_report(path, args.vv_dir)}")
+    print(f"wrote {report.write_report(path, args.vv_dir)}")
     return 0
 
 
@@ -62,7 +62,7 @@ def _load(case_argument: str):
 
     if case_argument in builtin_names():
         return builtin_case(case_argument)
-    from mpsval.casefile import CaseFileError, load_case
+    from mpsval.cases.schema import CaseFileError, load_case
 
     if not Path(case_argument).suffix == ".toml" and not Path(case_argument).exists():
         raise CaseFileError(f"CASE {case_argument!r} is neither a built-in case ({', '.join(builtin_names())}) "
@@ -87,8 +87,8 @@ def _overrides(pairs: list[str]) -> dict:
 
 def command_run(args: argparse.Namespace) -> int:
     from mpsval import runner
-    from mpsval.casefile import CaseFileError
-    from mpsval.options import OptionError
+    from mpsval.cases.schema import CaseFileError
+    from mpsval.method.options import OptionError
 
     out = args.out
     try:
@@ -115,8 +115,8 @@ def command_run(args: argparse.Namespace) -> int:
 
 
 def command_info(args: argparse.Namespace) -> int:
-    from mpsval import run_archive as ra
-    from mpsval.runinfo import summary
+    from mpsval.io import run_archive as ra
+    from mpsval.io.run_info import summary
 
     try:
         print(summary(args.run_dir))
@@ -127,7 +127,7 @@ def command_info(args: argparse.Namespace) -> int:
 
 
 def command_export_vtk(args: argparse.Namespace) -> int:
-    from mpsval import vtk_export
+    from mpsval.io import vtk as vtk_export
 
     if args.every < 1:
         print("mpsval export-vtk: --every must be at least 1", file=sys.stderr)
@@ -142,7 +142,7 @@ def command_export_vtk(args: argparse.Namespace) -> int:
 
 
 def command_plot(args: argparse.Namespace) -> int:
-    from mpsval import run_plots
+    from mpsval.io import plots as run_plots
 
     try:
         paths = run_plots.plot_run(args.run_dir, args.snapshot, args.out)
@@ -155,8 +155,8 @@ def command_plot(args: argparse.Namespace) -> int:
 
 
 def _add_run_commands(commands) -> None:
-    from mpsval.options import PRESETS
-    from mpsval.solver import ON_LEAVE
+    from mpsval.cases import ON_LEAVE
+    from mpsval.method.options import PRESETS
 
     cases = commands.add_parser("cases", help="list the built-in cases", description="Built-in cases with a one-line "
                                 "description; each is a case file shipped in mpsval/cases/.")
@@ -167,7 +167,9 @@ def _add_run_commands(commands) -> None:
                                           "(particles.nc, probes.nc, case.toml, run.json, mpsval.log, checkpoints/).")
     run.add_argument("case", metavar="CASE", nargs="?", default=None,
                      help="built-in case name (see `mpsval cases`) or case file; not needed with --resume")
-    run.add_argument("--method", choices=sorted(PRESETS), help="method preset (default: the case's)")
+    run.add_argument("--method", choices=sorted(PRESETS),
+                     help="method preset (default: the case's); the case's [options] still apply over it, "
+                          "and --option over those")
     run.add_argument("--dx", type=float, help="particle spacing l0 in m (default: the case's)")
     run.add_argument("--t-end", type=float, help="end time in s (default: the case's)")
     run.add_argument("--out", type=Path, help="run directory (default: runs/CASE_NAME)")

@@ -7,6 +7,7 @@ which step and time, and what to try; its archive keeps every completed snapshot
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import sys
@@ -14,12 +15,11 @@ import time as wallclock
 from dataclasses import dataclass
 from pathlib import Path
 
-from mpsval import kernels as fk
-from mpsval import run_archive as ra
-from mpsval.casefile import case_to_toml, check_geometry, load_case
 from mpsval.cases import Case
-from mpsval.options import method_options
-from mpsval.solver import OutputSchedule, Simulation, SimulationError, finished, resolve
+from mpsval.cases.schema import case_to_toml, check_geometry, load_case
+from mpsval.io import run_archive as ra
+from mpsval.kernels import compiled as fk
+from mpsval.method.step import OutputSchedule, Simulation, SimulationError, resolve
 
 LOGGER = logging.getLogger("mpsval")
 
@@ -86,7 +86,7 @@ def run(case: Case, out_dir: Path, *, resume: bool = False, checkpoint_every: in
         checkpoint = None
     handler = _log_to(out_dir)
     on_leave = on_leave or case.on_leave
-    opts = method_options(case.method, case.options)
+    opts, _, _ = resolve(case, None, None, None, None)
     sim = Simulation(case, opts, case.dx, on_leave=on_leave)
     attributes = {"mpsval_case": case.name, "mpsval_method": case.method, "mpsval_dx": case.dx,
                   "mpsval_t_end": case.t_end, "mpsval_options": opts.to_dict(), "mpsval_on_leave": on_leave}
@@ -131,26 +131,26 @@ def run(case: Case, out_dir: Path, *, resume: bool = False, checkpoint_every: in
 
 
 def _record_failure(out_dir: Path, message: str) -> None:
-    try:
+    with contextlib.suppress(OSError):
         ra.write_run_json(out_dir, "failed", {"error": message})
-    except OSError:
-        pass
 
 
 def _loop(sim: Simulation, writer: ra.RunWriter, schedule: OutputSchedule, t_end: float, checkpoint_every: int) -> None:
     bar = _progress_bar(t_end, sim.time)
+    previous = [sim.time]
+
+    def record(sim: Simulation, stats, snapshot_due: bool) -> None:
+        writer.probe(stats)
+        if snapshot_due:
+            writer.snapshot()
+            if writer.snapshots % checkpoint_every == 0 or sim.finished(t_end):
+                writer.checkpoint(schedule.next_time)
+        bar.set_postfix_str(f"dt={stats.dt:.2e} s, {sim.particles.n} particles, PPE {stats.ppe_iterations} it",
+                            refresh=False)
+        bar.update(sim.time - previous[0])
+        previous[0] = sim.time
+
     try:
-        while not finished(sim, t_end):
-            before = sim.time
-            stats = sim.step()
-            writer.probe(stats)
-            last_step = finished(sim, t_end)
-            if schedule.due(sim.time) or last_step:
-                writer.snapshot()
-                if writer.snapshots % checkpoint_every == 0 or last_step:
-                    writer.checkpoint(schedule.next_time)
-            bar.set_postfix_str(f"dt={stats.dt:.2e} s, {sim.particles.n} particles, PPE {stats.ppe_iterations} it",
-                                refresh=False)
-            bar.update(sim.time - before)
+        sim.advance(t_end, schedule, [record])
     finally:
         bar.close()

@@ -20,8 +20,9 @@ SCRIPT = textwrap.dedent("""
     sys.meta_path[:] = [f for f in sys.meta_path if type(f).__name__ != "MesonpyMetaFinder"]
     sys.path[:0] = [{package!r}, {tests!r}]
     import numpy as np
-    from mpsval import kernels as fk
-    assert fk._kernels.__file__.startswith({package!r}), fk._kernels.__file__
+    import mpsval._kernels
+    from mpsval.kernels import compiled as fk
+    assert mpsval._kernels.__file__.startswith({package!r}), mpsval._kernels.__file__
     from conftest import perturbed_lattice
     from test_kernel_boundary import every_output
     for dim in (2, 3):
@@ -45,9 +46,7 @@ def test_wrappers_make_no_array_copies(tmp_path):
                    check=True, capture_output=True, env=env)
     subprocess.run([meson, "compile", "-C", str(build)], check=True, capture_output=True, env=env)
     package = tmp_path / "package"
-    (package / "mpsval").mkdir(parents=True)
-    for source in (ROOT / "mpsval").glob("*.py"):
-        shutil.copy(source, package / "mpsval")
+    shutil.copytree(ROOT / "mpsval", package / "mpsval", ignore=shutil.ignore_patterns("__pycache__", "*.toml"))
     for extension in (build / "fortran").glob("_kernels*.so"):
         shutil.copy(extension, package / "mpsval")
     script = SCRIPT.format(package=str(package), tests=str(ROOT / "tests"))

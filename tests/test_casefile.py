@@ -6,8 +6,8 @@ import textwrap
 
 import pytest
 
-from mpsval.casefile import CaseFileError, case_to_toml, load_case, parse_case
 from mpsval.cases.builtin import builtin_case, builtin_names
+from mpsval.cases.schema import CaseFileError, case_to_toml, load_case, parse_case
 from mpsval.cli import main
 
 VALID = textwrap.dedent("""

@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from mpsval import kernels as fk
-from mpsval import reference as ref
+from mpsval.kernels import compiled as fk
+from mpsval.kernels import twins as ref
+from mpsval.kernels.constants import KIND_FLUID
 
 
 def test_collision_matches_twin(cloud):
@@ -14,7 +15,7 @@ def test_collision_matches_twin(cloud):
     du_ref = ref.collision(*args)
     assert np.abs(du_ref).max() > 0.0, "some pairs must collide"
     assert np.abs(du - du_ref).max() <= 1e-12 * np.abs(du_ref).max()
-    assert np.all(du[kind != fk.KIND_FLUID] == 0.0), "only fluid particles move"
+    assert np.all(du[kind != KIND_FLUID] == 0.0), "only fluid particles move"
 
 
 def test_head_on_pair_keeps_momentum_and_loses_energy():

@@ -170,7 +170,7 @@ def test_order_rules_follow_issue_3():
 
 
 def test_every_verified_operator_names_existing_option_values():
-    from mpsval.options import CHOICES
+    from mpsval.method.options import CHOICES
     from mpsval.vv.conservation import METHODS
     from mpsval.vv.operators import OPERATORS
 

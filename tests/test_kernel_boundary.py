@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from conftest import perturbed_lattice
 
-from mpsval import kernels as fk
+from mpsval.kernels import compiled as fk
+from mpsval.kernels.arrays import CSRError
 
 
 @pytest.fixture
@@ -71,7 +72,7 @@ THREAD_SCRIPT = textwrap.dedent("""
     sys.path.insert(0, {tests!r})
     from conftest import perturbed_lattice
     from test_kernel_boundary import every_output
-    from mpsval import kernels as fk
+    from mpsval.kernels import compiled as fk
     digests = {{}}
     for dim, side in ((2, 60), (3, 14)):
         pos = perturbed_lattice(dim, side, 0.2, seed=4)
@@ -108,7 +109,7 @@ def test_wrong_dtype(lattice):
         fk.gradient_cmps(pos, np.ones(len(pos), dtype=np.int64), nbrs, 3.1, n0)
     with pytest.raises(TypeError, match="offsets must have dtype int64"):
         fk.Neighbours(nbrs.offsets.astype(np.int32), nbrs.indices, 4.0)
-    with pytest.raises(TypeError, match="must be a numpy.ndarray"):
+    with pytest.raises(TypeError, match=r"must be a numpy\.ndarray"):
         fk.neighbours(pos.tolist(), 1.0)
 
 
@@ -173,7 +174,7 @@ def test_kernel_info_codes_become_exceptions():
     with pytest.raises(fk.KernelError, match="too many cells"):
         fk.neighbours(np.array([[0.0, 0.0], [1e12, 1e12]]), 1.0)
     # inconsistent CSR arrays are refused before any kernel reads them
-    with pytest.raises(fk.KernelError, match="CSR"):
+    with pytest.raises(CSRError, match="CSR"):
         fk.Neighbours(np.array([0, 1, 5], dtype=np.int64), np.array([1, 0], dtype=np.int64), 1.0)
-    with pytest.raises(fk.KernelError, match="CSR"):
+    with pytest.raises(CSRError, match="CSR"):
         fk.Neighbours(np.array([0, 1, 2], dtype=np.int64), np.array([1, 7], dtype=np.int64), 1.0)

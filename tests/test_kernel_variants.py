@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from test_kernels import RE_OVER_L0, assert_close
 
-from mpsval import kernels as fk
-from mpsval import reference as ref
+from mpsval.kernels import compiled as fk
+from mpsval.kernels import twins as ref
 
 
 @pytest.fixture(params=RE_OVER_L0)

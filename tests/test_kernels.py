@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from mpsval import kernels as fk
-from mpsval import reference as ref
+from mpsval.kernels import compiled as fk
+from mpsval.kernels import twins as ref
+from mpsval.kernels.constants import ROLE_EXCLUDED, ROLE_UNKNOWN
 
 # Both sides evaluate the same sums in a different order; double rounding error over
 # O(100) terms stays far below this.
@@ -109,9 +110,9 @@ def test_laplacian_matrix(setup):
     assert_close(dirichlet, dirichlet_ref)
     # the matrix is the Eq. 6 operator: applied to the unknown pressures and with the Dirichlet
     # part added, it reproduces the Laplacian of the pressure field at the unknowns
-    unknown = role == fk.ROLE_UNKNOWN
-    p_in_ppe = np.where(role == fk.ROLE_EXCLUDED, 0.0, cloud["p"])
-    kept = role != fk.ROLE_EXCLUDED
+    unknown = role == ROLE_UNKNOWN
+    p_in_ppe = np.where(role == ROLE_EXCLUDED, 0.0, cloud["p"])
+    kept = role != ROLE_EXCLUDED
     sub = fk.neighbours(np.ascontiguousarray(cloud["pos"][kept]), nbrs.radius)
     lap = fk.laplacian(np.ascontiguousarray(cloud["pos"][kept]), np.ascontiguousarray(p_in_ppe[kept]), sub, re, n0, lam)
     assert_close(matrix @ cloud["p"][unknown] + dirichlet, lap[unknown[kept]])

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from conftest import perturbed_lattice
 
-from mpsval import kernels as fk
-from mpsval import reference as ref
+from mpsval.kernels import compiled as fk
+from mpsval.kernels import twins as ref
 
 
 def brute_force(pos, radius):
@@ -26,7 +26,7 @@ def as_rows(nbrs):
 def assert_same_lists(nbrs, expected):
     rows = as_rows(nbrs)
     assert len(rows) == len(expected)
-    for i, (row, want) in enumerate(zip(rows, expected)):
+    for i, (row, want) in enumerate(zip(rows, expected, strict=False)):
         np.testing.assert_array_equal(row, want, err_msg=f"row {i}")
 
 
@@ -98,7 +98,7 @@ def test_sublist_equals_a_fresh_search_of_the_first_particles(dim, count_fractio
 def test_sublist_refuses_a_radius_beyond_its_parent_and_a_bad_count():
     pos = perturbed_lattice(2, 6, 0.1, seed=1)
     wide = fk.neighbours(pos, 2.0)
-    with pytest.raises(ValueError, match="exceeds the radius 2.0"):
+    with pytest.raises(ValueError, match=r"exceeds the radius 2\.0"):
         fk.sublist(pos, wide, 2.5)
     with pytest.raises(ValueError, match=r"count = 37 must lie in \[0, 36\]"):
         fk.sublist(pos, wide, 1.5, 37)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from mpsval.options import (
+from mpsval.method.options import (
     CHOICES,
     PRESETS,
     MethodOptions,

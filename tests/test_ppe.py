@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from conftest import perturbed_lattice
 
-from mpsval import kernels as fk
-from mpsval import ppe
+from mpsval.kernels import compiled as fk
+from mpsval.kernels.constants import ROLE_DIRICHLET, ROLE_UNKNOWN
+from mpsval.method import ppe
 
 
 def system(dirichlet_band: bool = True):
@@ -13,7 +14,7 @@ def system(dirichlet_band: bool = True):
     nbrs = fk.neighbours(pos, 4.0)
     n0, lam = fk.reference_lattice(2, 4.0)
     edge = np.any((pos < 2.0) | (pos > 21.0), axis=1)
-    role = np.where(edge & dirichlet_band, fk.ROLE_DIRICHLET, fk.ROLE_UNKNOWN).astype(np.int64)
+    role = np.where(edge & dirichlet_band, ROLE_DIRICHLET, ROLE_UNKNOWN).astype(np.int64)
     matrix, dirichlet = fk.laplacian_matrix(pos, role, np.zeros(len(pos)), nbrs, 4.0, n0, lam)
     rhs = np.random.default_rng(1).normal(size=matrix.shape[0]) - dirichlet
     return matrix, rhs
@@ -73,9 +74,9 @@ def shifted_systems():
     for step in range(6):
         moved = np.ascontiguousarray(pos + rng.uniform(-0.02, 0.02, size=pos.shape) * step)
         edge = np.any((moved < 2.0 + 0.1 * step) | (moved > 21.0), axis=1)
-        role = np.where(edge, fk.ROLE_DIRICHLET, fk.ROLE_UNKNOWN).astype(np.int64)
+        role = np.where(edge, ROLE_DIRICHLET, ROLE_UNKNOWN).astype(np.int64)
         matrix, dirichlet = fk.laplacian_matrix(moved, role, np.zeros(len(pos)), nbrs, 4.0, n0, lam)
-        yield matrix, rng.normal(size=matrix.shape[0]) - dirichlet, np.flatnonzero(role == fk.ROLE_UNKNOWN)
+        yield matrix, rng.normal(size=matrix.shape[0]) - dirichlet, np.flatnonzero(role == ROLE_UNKNOWN)
 
 
 def test_reused_hierarchy_solves_later_systems_to_tolerance():
@@ -119,8 +120,8 @@ def test_default_tolerance_error_is_far_below_the_pressure_scale(monkeypatch):
     """The PPE of a running dam break (dx = 10 mm, 40 steps in) solved at the default tolerance
     against the direct solution: the pressure error bound of the options' documentation."""
     from mpsval.cases.builtin import builtin_case
-    from mpsval.options import method_options
-    from mpsval.solver import Simulation
+    from mpsval.method.options import method_options
+    from mpsval.method.step import Simulation
 
     options = method_options("cmps-hs")
     sim = Simulation(builtin_case("dam-break-lobovsky"), options, 0.01)

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from mpsval import run_archive as ra
 from mpsval.cli import main
-from mpsval.solver import Simulation, SimulationError
+from mpsval.io import run_archive as ra
+from mpsval.method.step import Simulation, SimulationError
 
 SMALL_CASE = textwrap.dedent("""
     name = "small-tank"

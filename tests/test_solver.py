@@ -4,12 +4,13 @@
 import numpy as np
 import pytest
 
-from mpsval import kernels as fk
 from mpsval.cases import Case
 from mpsval.cases.builtin import builtin_case
-from mpsval.options import PRESETS, method_options
-from mpsval.particles import Rectangle
-from mpsval.solver import Simulation, simulate
+from mpsval.cases.geometry import Rectangle
+from mpsval.kernels.constants import KIND_FLUID
+from mpsval.method.options import PRESETS, method_options
+from mpsval.method.simulate import simulate
+from mpsval.method.step import Simulation
 
 PRESET_NAMES = sorted(PRESETS)
 
@@ -82,7 +83,7 @@ def test_standard_gradient_does_not_conserve_momentum():
 def test_dam_break_runs_and_keeps_its_fluid(preset):
     case = builtin_case("dam-break-lobovsky")
     result = simulate(case, method=preset, dx=0.01, t_end=0.3)  # raises on NaN or escape
-    fluid = result.kind == fk.KIND_FLUID
+    fluid = result.kind == KIND_FLUID
     last = result.snapshots[-1]
     assert last.time == pytest.approx(0.3, abs=2e-3)
     # the 0.6 m x 0.3 m column at 10 mm spacing holds 60 x 30 particles, and keeps them
@@ -95,20 +96,26 @@ def test_dam_break_runs_and_keeps_its_fluid(preset):
     assert last.pos[fluid, 0].max() > 0.9
 
 
-def test_restart_with_a_reused_multigrid_hierarchy_is_bitwise():
-    # state() is a restart point: the hierarchy starts afresh after it in both runs
+def test_state_has_no_side_effect_and_a_restart_reuses_the_hierarchy_bitwise():
+    # the bug this catches: state() resetting the AMG hierarchy (the trajectory then depends on
+    # how often checkpoints are written), or restore() not rebuilding the saved hierarchy
     case = builtin_case("dam-break-lobovsky")
     options = method_options("cmps-hs", {"ppe_solver": "amg"})
+    untouched = Simulation(case, options, 0.02)
     first = Simulation(case, options, 0.02)
     for _ in range(8):
+        untouched.step()
         first.step()
+        first.state()
     saved = first.state()
+    assert first.hierarchy.setups == untouched.hierarchy.setups == 1
     for _ in range(8):
+        untouched.step()
         first.step()
-    assert first.hierarchy.setups >= 2
     second = Simulation(case, options, 0.02)
     second.restore(saved)
     for _ in range(8):
         second.step()
     for name in ("pos", "vel", "p"):
+        np.testing.assert_array_equal(getattr(first.particles, name), getattr(untouched.particles, name))
         np.testing.assert_array_equal(getattr(second.particles, name), getattr(first.particles, name))

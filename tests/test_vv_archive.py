@@ -7,7 +7,9 @@ import pytest
 import xarray as xr
 
 import mpsval
-from mpsval import archive, kernels
+from mpsval.io import vv_archive as archive
+from mpsval.io.provenance import provenance
+from mpsval.kernels import compiled as kernels
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +82,7 @@ def test_groups_can_be_added_and_round_trip(tmp_path):
 
 
 def test_provenance_names_commit_and_threads():
-    prov = archive.provenance()
+    prov = provenance()
     assert prov["mpsval_version"] == mpsval.__version__
     assert prov["git_commit"] == "unknown" or len(prov["git_commit"].split("+")[0]) == 40
     assert prov["omp_max_threads"] >= 1

@@ -10,7 +10,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mpsval.particles import Particles, Polygon, Rectangle, Tank, build_particles
+from mpsval.cases.geometry import Particles, Polygon, Rectangle, Tank, build_particles
+
+#: what to do with a fluid particle that leaves the domain
+ON_LEAVE = ("stop", "deactivate")
+
+#: how a gauge turns particle pressures into one reading (mpsval.method.probes applies it)
+SAMPLING_RULE = "mean-within-radius"
+SAMPLING_DESCRIPTION = ("mean pressure of the wall and fluid particles within radius of the gauge point "
+                        "(0 when none is there); pressure_nearest_wall: the wall particle nearest to the gauge")
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import tomllib
+from pathlib import Path
 
 from mpsval.cases import Case
 
@@ -17,7 +16,7 @@ def builtin_names() -> list[str]:
 
 def builtin_case(name: str) -> Case:
     """The built-in case of that name (KeyError naming the known ones otherwise)."""
-    from mpsval.casefile import load_case
+    from mpsval.cases.schema import load_case
 
     path = CASE_DIRECTORY / f"{name}.toml"
     if not path.is_file():

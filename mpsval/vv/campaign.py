@@ -14,9 +14,9 @@ from pathlib import Path
 
 import xarray as xr
 
-from mpsval import archive
+from mpsval.io import vv_archive as archive
 from mpsval.vv import convergence as cv
-from mpsval.vv import summary
+from mpsval.vv import report
 from mpsval.vv.conservation import conservation
 
 ARCHIVE_NAME = "vv.nc"
@@ -54,6 +54,6 @@ def run(profile: Profile, out: Path, log: Callable[[str], None] = print) -> Path
     options = {key: {str(k): v for k, v in value.items()} if isinstance(value, dict) else value
                for key, value in asdict(profile).items()}
     path = archive.write_vv_archive(Path(out) / ARCHIVE_NAME, groups, profile.name, options)
-    summary.write_report(path, Path(out))
-    log(f"wrote {path} and {Path(out) / summary.SUMMARY_NAME} in {time.perf_counter() - start:.0f} s")
+    report.write_report(path, Path(out))
+    log(f"wrote {path} and {Path(out) / report.SUMMARY_NAME} in {time.perf_counter() - start:.0f} s")
     return path

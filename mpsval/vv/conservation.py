@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from mpsval import kernels as fk
+from mpsval.kernels import compiled as fk
 from mpsval.vv.distributions import random_cloud
 from mpsval.vv.operators import Stencil
 

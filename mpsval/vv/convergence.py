@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from mpsval import kernels as fk
+from mpsval.kernels import compiled as fk
 from mpsval.vv import distributions as dist
 from mpsval.vv.manufactured import VectorField
 from mpsval.vv.operators import (
@@ -203,7 +203,8 @@ def convergence(levels: Levels, re_over_l0=RE_OVER_L0, distributions: tuple[dist
                 "distribution": [x.name for x in distributions], "re_over_l0": list(re_over_l0),
                 "level": np.arange(nlevel)},
         attrs={"edge_margin": f"re + {EDGE_MARGIN_OVER_L0:g} l0", "fit_levels": FIT_LEVELS,
-               "round_off_floor": ROUND_OFF, "exact_ratio_tolerance": EXACT_RATIO, "box": f"[0, {dist.BOX:g}]^dim, particles at cell centres",
+               "round_off_floor": ROUND_OFF, "exact_ratio_tolerance": EXACT_RATIO,
+               "box": f"[0, {dist.BOX:g}]^dim, particles at cell centres",
                "seed": dist.SEED, "distributions_skipped": "; ".join(f"{k}: {v}" for k, v in dist.SKIPPED.items())},
     )
     return ds
@@ -226,7 +227,8 @@ def assess(ds: xr.Dataset) -> xr.Dataset:
     expected = _expected_orders(ds, by_name)
     gated = np.isfinite(low)[None, :, :, None]
     order_l2, order_linf = orders["l2"].values, orders["linf"].values
-    within = lambda order: (order >= low[None, :, :, None]) & (order <= high[None, :, :, None])
+    def within(order):
+        return (order >= low[None, :, :, None]) & (order <= high[None, :, :, None])
     check = np.where(gated, np.where(within(order_l2) & within(order_linf), PASS, MISS), NOT_GATED).astype(np.int8)
     dims4 = ("space_dim", "operator", "distribution", "re_over_l0")
     return ds.assign(

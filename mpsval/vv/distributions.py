@@ -56,9 +56,9 @@ class RelaxedDistribution(Distribution):
 
     def positions(self, dim: int, per_side: int, length: float = BOX) -> np.ndarray:
         from mpsval.cases import Case
-        from mpsval.options import method_options
-        from mpsval.particles import Rectangle, Tank
-        from mpsval.solver import Simulation
+        from mpsval.cases.geometry import Rectangle, Tank
+        from mpsval.method.options import method_options
+        from mpsval.method.step import Simulation
 
         if not self.available(dim):
             raise ValueError(f"the relaxed distribution is 2-D only, not {dim}-D")

@@ -104,7 +104,7 @@ class VectorField:
 
     @cached_property
     def _divergence_expr(self) -> sp.Expr:
-        return sp.simplify(sum(sp.diff(u, c) for u, c in zip(self.exprs, _coordinates(self.dim))))
+        return sp.simplify(sum(sp.diff(u, c) for u, c in zip(self.exprs, _coordinates(self.dim), strict=False)))
 
     @cached_property
     def value(self):
@@ -144,7 +144,7 @@ def smooth_scalar(dim: int) -> ScalarField:
 def linear_scalar(dim: int) -> ScalarField:
     """phi = 0.7 + x - 2 y [+ 0.5 z]: gradient (1, -2 [, 0.5])."""
     coords = _coordinates(dim)
-    return ScalarField("linear", dim, 0.7 + sum(g * c for g, c in zip((1.0, -2.0, 0.5), coords)))
+    return ScalarField("linear", dim, 0.7 + sum(g * c for g, c in zip((1.0, -2.0, 0.5), coords, strict=False)))
 
 
 def quadratic_scalar(dim: int) -> ScalarField:

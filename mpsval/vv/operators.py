@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mpsval import kernels as fk
+from mpsval.kernels import compiled as fk
 from mpsval.vv import manufactured as mf
 
 #: viscosity of the viscous-term checks; the operators are linear in nu

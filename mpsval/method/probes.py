@@ -12,11 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mpsval.kernels import KIND_DUMMY, KIND_WALL
-
-SAMPLING_RULE = "mean-within-radius"
-SAMPLING_DESCRIPTION = ("mean pressure of the wall and fluid particles within radius of the gauge point "
-                        "(0 when none is there); pressure_nearest_wall: the wall particle nearest to the gauge")
+from mpsval.kernels.constants import KIND_DUMMY, KIND_WALL
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mpsval import run_archive as ra
+from mpsval.io import run_archive as ra
 
 
 def summary(run_dir: Path) -> str:

@@ -8,30 +8,19 @@ C-ordered ``(n,)`` or ``(n, dim)`` arrays. Equation numbers are those of Gotoh &
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.sparse as sp
 
-from mpsval import _kernels
-
-_api = _kernels.mps_api
-
-#: PPE roles (mps_ppe): unknown rows, Dirichlet (free surface), excluded (dummy particles)
-ROLE_UNKNOWN, ROLE_DIRICHLET, ROLE_EXCLUDED = 0, 1, 2
-#: particle kinds (mps_boundary), as stored in the run archive
-KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
-
-_INFO_MESSAGES = {
-    1: "dim must be 2 or 3",
-    2: "the radius must be positive and finite",
-    3: "positions contain NaN or Inf",
-    4: "two particles occupy the same position (zero distance inside the kernel radius)",
-    5: "the CSR arrays are inconsistent (offsets must rise from 0 to nnz, indices lie in [0, n))",
-    6: "the particles span too many cells for the neighbour grid (a particle far outside the domain?)",
-    7: "array sizes are inconsistent",
-    8: "PPE roles must be 0 (unknown), 1 (Dirichlet) or 2 (excluded), with nunknown matching",
-}
+from mpsval._kernels import mps_api as _api
+from mpsval.kernels.arrays import (
+    Neighbours,
+    float_array,
+    float_vector,
+    int_array,
+    positions,
+    positive,
+)
+from mpsval.kernels.constants import INFO_MESSAGES, KIND_DUMMY, KIND_FLUID, ROLE_EXCLUDED, ROLE_UNKNOWN
 
 
 class KernelError(RuntimeError):
@@ -40,95 +29,13 @@ class KernelError(RuntimeError):
     def __init__(self, kernel: str, info: int):
         self.kernel = kernel
         self.info = int(info)
-        reason = _INFO_MESSAGES.get(self.info, "unknown error")
+        reason = INFO_MESSAGES.get(self.info, "unknown error")
         super().__init__(f"{kernel}: {reason} (info = {self.info})")
 
 
 def _check_info(kernel: str, info) -> None:
     if int(info) != 0:
         raise KernelError(kernel, info)
-
-
-def _array(name: str, value, shape: tuple[int, ...], dtype) -> np.ndarray:
-    """An ndarray of exactly this dtype and shape, C-contiguous (so that f2py passes it uncopied)."""
-    if not isinstance(value, np.ndarray):
-        raise TypeError(f"{name} must be a numpy.ndarray, got {type(value).__name__}")
-    if value.dtype != dtype:
-        raise TypeError(f"{name} must have dtype {np.dtype(dtype).name}, got {value.dtype}")
-    if value.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
-    if not value.flags.c_contiguous:
-        raise ValueError(f"{name} must be C-contiguous (use numpy.ascontiguousarray)")
-    return value
-
-
-def _float_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    value = _array(name, value, shape, np.float64)
-    if not np.isfinite(value).all():
-        raise ValueError(f"{name} contains NaN or Inf")
-    return value
-
-
-def _int_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    return _array(name, value, shape, np.int64)
-
-
-def _float_vector(name: str, value) -> np.ndarray:
-    if not isinstance(value, np.ndarray) or value.ndim != 1:
-        raise ValueError(f"{name} must be a one-dimensional numpy.ndarray")
-    return _float_array(name, value, value.shape)
-
-
-def positive(name: str, value) -> float:
-    """A positive, finite float, or a ValueError naming the parameter."""
-    number = float(value)
-    if not (np.isfinite(number) and number > 0.0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return number
-
-
-def positions(pos) -> np.ndarray:
-    """Checks an ``(n, dim)`` float64 C-ordered position array with dim in {2, 3}."""
-    if not isinstance(pos, np.ndarray):
-        raise TypeError(f"pos must be a numpy.ndarray, got {type(pos).__name__}")
-    if pos.ndim != 2 or pos.shape[1] not in (2, 3):
-        raise ValueError(f"pos must have shape (n, dim) with dim 2 or 3, got {pos.shape}")
-    return _float_array("pos", pos, pos.shape)
-
-
-@dataclass(frozen=True)
-class Neighbours:
-    """CSR neighbour list: row i is ``indices[offsets[i]:offsets[i+1]]`` (0-based, ascending),
-    every j != i with ``|r_j - r_i| <= radius``. Built once per step, reused by every operator
-    whose kernel radius does not exceed ``radius``."""
-
-    offsets: np.ndarray
-    indices: np.ndarray
-    radius: float
-
-    def __post_init__(self):
-        offsets = self.offsets
-        if not isinstance(offsets, np.ndarray) or offsets.ndim != 1 or offsets.size < 1:
-            raise ValueError("offsets must be a one-dimensional numpy.ndarray of length n + 1")
-        _int_array("offsets", offsets, offsets.shape)
-        if not isinstance(self.indices, np.ndarray) or self.indices.ndim != 1:
-            raise ValueError("indices must be a one-dimensional numpy.ndarray")
-        _int_array("indices", self.indices, self.indices.shape)
-        positive("radius", self.radius)
-        info = _api.api_check_csr(offsets=offsets, indices=self.indices, n=offsets.size - 1, nnz=self.indices.size)
-        _check_info("check_csr", info)
-
-    @property
-    def n(self) -> int:
-        return self.offsets.size - 1
-
-    @property
-    def nnz(self) -> int:
-        return self.indices.size
-
-    def rows(self) -> np.ndarray:
-        """Destination particle of every entry (the CSR row index expanded)."""
-        return np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.offsets))
 
 
 def _operator_inputs(pos, nbrs: Neighbours, re) -> tuple[np.ndarray, float]:
@@ -150,7 +57,7 @@ def _csr(nbrs: Neighbours) -> dict:
 def weight(r, re) -> np.ndarray:
     """Kernel w(r) = re/r - 1 for r < re, else 0 (Eq. 9)."""
     r = np.ascontiguousarray(r, dtype=np.float64)
-    flat = _float_array("r", r.reshape(-1), (r.size,))
+    flat = float_array("r", r.reshape(-1), (r.size,))
     return _api.api_weight(r=flat, re=positive("re", re), n=flat.size).reshape(r.shape)
 
 
@@ -222,7 +129,7 @@ def number_density(pos, nbrs: Neighbours, re) -> np.ndarray:
 
 def _pressure_gradient(kernel, name, pos, p, nbrs, re, n0):
     pos, re = _operator_inputs(pos, nbrs, re)
-    p = _float_array("p", p, (pos.shape[0],))
+    p = float_array("p", p, (pos.shape[0],))
     grad, info = kernel(pos=pos.T, p=p, re=re, n0=positive("n0", n0), **_csr(nbrs))
     _check_info(name, info)
     return grad.T
@@ -249,20 +156,20 @@ def laplacian(pos, field, nbrs: Neighbours, re, n0, lam) -> np.ndarray:
     n = pos.shape[0]
     scales = {"re": re, "n0": positive("n0", n0), "lambda": positive("lam", lam)}
     if isinstance(field, np.ndarray) and field.ndim == 1:
-        phi = _float_array("field", field, (n,))
+        phi = float_array("field", field, (n,))
         lap, info = _api.api_laplacian_scalar(pos=pos.T, phi=phi, **scales, **_csr(nbrs))
         _check_info("laplacian_scalar", info)
         return lap
     if not isinstance(field, np.ndarray) or field.ndim != 2:
         raise ValueError("field must be an (n,) scalar or an (n, m) vector field")
-    u = _float_array("field", field, (n, field.shape[1]))
+    u = float_array("field", field, (n, field.shape[1]))
     lap, info = _api.api_laplacian_vector(pos=pos.T, u=u.T, **scales, **_csr(nbrs))
     _check_info("laplacian_vector", info)
     return lap.T
 
 
 def _velocity(pos, u) -> np.ndarray:
-    return _float_array("u", u, pos.shape)
+    return float_array("u", u, pos.shape)
 
 
 def _viscosity(nu) -> float:
@@ -317,7 +224,7 @@ def number_density_rate_normalised(pos, u, nbrs: Neighbours, re, n0, sum_inv_r) 
 
 def ppe_source_density(nd, n0, rho, dt) -> np.ndarray:
     """Standard PPE source rho/dt^2 (n0 - n*)/n0 (Eq. 10)."""
-    nd = _float_vector("nd", nd)
+    nd = float_vector("nd", nd)
     return _api.api_ppe_source_density(nd=nd, n0=positive("n0", n0), rho=positive("rho", rho),
                                        dt=positive("dt", dt), n=nd.size)
 
@@ -333,7 +240,7 @@ def ppe_source_hs(pos, u, nbrs: Neighbours, re, n0, rho, dt) -> np.ndarray:
 
 
 def _kinds(particle_kind, n) -> np.ndarray:
-    particle_kind = _int_array("kind", particle_kind, (n,))
+    particle_kind = int_array("kind", particle_kind, (n,))
     if n and (particle_kind.min() < KIND_FLUID or particle_kind.max() > KIND_DUMMY):
         raise ValueError("kind must be 0 (fluid), 1 (wall) or 2 (dummy)")
     return particle_kind
@@ -341,7 +248,7 @@ def _kinds(particle_kind, n) -> np.ndarray:
 
 def ppe_roles(particle_kind, nd, n0, beta) -> np.ndarray:
     """PPE roles: dummy -> excluded; n* < beta n0 -> Dirichlet (free surface); else unknown."""
-    nd = _float_vector("nd", nd)
+    nd = float_vector("nd", nd)
     particle_kind = _kinds(particle_kind, nd.size)
     beta = positive("beta", beta)
     return _api.api_ppe_roles(particle_kind=particle_kind, nd=nd, n0=positive("n0", n0), beta=beta, n=nd.size)
@@ -368,10 +275,10 @@ def laplacian_matrix(pos, role, p, nbrs: Neighbours, re, n0, lam) -> tuple[sp.cs
     to be subtracted from the right-hand side. Excluded particles (role 2) take no part."""
     pos, re = _operator_inputs(pos, nbrs, re)
     n = pos.shape[0]
-    role = _int_array("role", role, (n,))
+    role = int_array("role", role, (n,))
     if n and (role.min() < ROLE_UNKNOWN or role.max() > ROLE_EXCLUDED):
         raise ValueError("role must be 0 (unknown), 1 (Dirichlet) or 2 (excluded)")
-    p = _float_array("p", p, (n,))
+    p = float_array("p", p, (n,))
     nunknown = int(np.count_nonzero(role == ROLE_UNKNOWN))
     common = {"pos": pos.T, "role": role, "re": re, **_csr(nbrs)}
     row_ptr, info = _api.api_count_laplacian_matrix(nunknown=nunknown, **common)

@@ -21,9 +21,9 @@ import netCDF4
 import numpy as np
 import xarray as xr
 
-from mpsval.archive import global_attributes, provenance
-from mpsval.kernels import KIND_DUMMY, KIND_FLUID, KIND_WALL
-from mpsval.probes import SAMPLING_DESCRIPTION, SAMPLING_RULE
+from mpsval.cases import SAMPLING_DESCRIPTION, SAMPLING_RULE
+from mpsval.io.provenance import global_attributes, provenance
+from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 
 PARTICLES, PROBES, CASE, RUN, LOG, CHECKPOINTS = ("particles.nc", "probes.nc", "case.toml", "run.json",
                                                  "mpsval.log", "checkpoints")

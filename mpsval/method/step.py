@@ -16,15 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mpsval import kernels as fk
-from mpsval import ppe
-from mpsval.cases import Case, build
-from mpsval.options import MethodOptions, method_options, ppe_source_sign
-from mpsval.particles import Particles, wall_layers
-from mpsval.probes import ProbeSet
-
-#: what to do with a fluid particle that leaves the domain
-ON_LEAVE = ("stop", "deactivate")
+from mpsval.cases import ON_LEAVE, Case, build
+from mpsval.cases.geometry import Particles, wall_layers
+from mpsval.kernels import compiled as fk
+from mpsval.kernels.constants import ROLE_DIRICHLET, ROLE_UNKNOWN
+from mpsval.method import ppe
+from mpsval.method.neighbours import NeighbourCache
+from mpsval.method.options import MethodOptions, OptionError, method_options, ppe_source_sign
+from mpsval.method.probes import ProbeSet
 
 #: kernel of each value of the gradient option
 GRADIENT_KERNELS = {"standard": "gradient_standard", "cmps": "gradient_cmps", "cmps-corrected": "gradient_cmps_corrected"}
@@ -52,55 +51,11 @@ class StepStats:
     seconds: dict[str, float] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class NeighbourLists:
-    """The lists of one step: ``wide`` over all particles for the Laplacian radius, ``near`` over
-    all particles and ``pressure`` over the pressure particles for the shorter radius of the
-    number density and the gradient (a list cut to the radius an operator uses saves it from
-    visiting the pairs it would discard: about 3 in 4 at re = 2.1 l0 against 4.0 l0)."""
-
-    wide: fk.Neighbours
-    near: fk.Neighbours
-    pressure: fk.Neighbours
-
-
-class NeighbourCache:
-    """A Verlet list: one CSR list of radius re + skin serves every step until some particle
-    has moved half the skin since it was built. Operators cut each pair at their own re and rows
-    are in ascending order, so results are bitwise the same whenever the list is rebuilt."""
-
-    def __init__(self, wide_radius: float, near_radius: float, skin: float, n_pressure: int):
-        self.wide_radius = wide_radius
-        self.near_radius = near_radius
-        self.skin = skin
-        self.n_pressure = n_pressure
-        self._lists: NeighbourLists | None = None
-        self._anchor: np.ndarray | None = None
-
-    def get(self, pos: np.ndarray) -> tuple[NeighbourLists, bool]:
-        """(the lists for these positions, rebuilt?)."""
-        if self._lists is not None and not self._moved_too_far(pos):
-            return self._lists, False
-        wide = fk.neighbours(pos, self.wide_radius + self.skin)
-        near_radius = self.near_radius + self.skin
-        near = fk.sublist(pos, wide, near_radius) if near_radius < wide.radius else wide
-        self._lists = NeighbourLists(wide, near, fk.sublist(pos, near, near_radius, self.n_pressure))
-        self._anchor = pos.copy()
-        return self._lists, True
-
-    def _moved_too_far(self, pos: np.ndarray) -> bool:
-        displacement2 = ((pos - self._anchor) ** 2).sum(axis=1).max(initial=0.0)
-        return bool(displacement2 > (0.5 * self.skin) ** 2)
-
-    def fresh(self) -> NeighbourCache:
-        return NeighbourCache(self.wide_radius, self.near_radius, self.skin, self.n_pressure)
-
-
 class Simulation:
     """A running simulation: the particle state, the clock and one step()."""
 
     def __init__(self, case: Case, options: MethodOptions, dx: float, particles: Particles | None = None,
-                 on_leave: str = "stop"):
+                 on_leave: str | None = None):
         self.case = case
         self.options = options
         self.dx = float(dx)
@@ -108,6 +63,7 @@ class Simulation:
         self.dim = self.particles.dim
         if self.particles.n_fluid == 0:
             raise ValueError(f"case {case.name!r} has no fluid particles at dx = {dx}")
+        on_leave = case.on_leave if on_leave is None else on_leave
         if on_leave not in ON_LEAVE:
             raise ValueError(f"on_leave = {on_leave!r}; choose one of {', '.join(ON_LEAVE)}")
         self.on_leave = on_leave
@@ -216,7 +172,7 @@ class Simulation:
         # PPE (Eq. 10 / Eq. 26 with the Eq. 6 Laplacian)
         p_known = np.zeros(part.n)
         matrix, dirichlet_term = fk.laplacian_matrix(pos_star, role, p_known, lists.wide, self.re_lap, self.n0_lap, self.lam)
-        unknown = role == fk.ROLE_UNKNOWN
+        unknown = role == ROLE_UNKNOWN
         t0 = lap("ppe_assembly", t0)
         try:
             solution = ppe.solve(matrix, source[unknown] - dirichlet_term, o.ppe_solver, o.ppe_tolerance,
@@ -241,7 +197,7 @@ class Simulation:
 
         part.pos, part.vel, part.p = pos_new, vel_new, p
         self.number_density = nd
-        self.free_surface = role == fk.ROLE_DIRICHLET
+        self.free_surface = role == ROLE_DIRICHLET
         self._advance_clock(dt)
         self._check_state()
         lap("python", t0)
@@ -292,16 +248,15 @@ class Simulation:
     # --- state for checkpoints ---------------------------------------------------------------
 
     def state(self) -> dict[str, np.ndarray]:
-        """The full float64 state: arrays, clock and step (what a bitwise restart needs).
-
-        A state is a restart point: the preconditioner hierarchy starts afresh after it, in this
-        run as in any run restored from it, so that both continue bitwise alike."""
-        self.hierarchy.reset()
+        """The full float64 state: arrays, clock, step and the preconditioner's set-up (what a
+        bitwise restart needs). Taking it changes nothing, so a run does not depend on how often
+        its state is saved."""
         part = self.particles
         arrays = {"pos": part.pos, "vel": part.vel, "p": part.p, "number_density": self.number_density,
                   "free_surface": self.free_surface, "inactive": self.inactive, "frozen_pos": self.frozen_pos}
         state = {name: np.array(value, copy=True) for name, value in arrays.items()}
         state["clock"] = np.array([self.time, float(self.step_index), *self.clock_origin], dtype=np.float64)
+        state.update(self.hierarchy.state())
         return state
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
@@ -317,54 +272,28 @@ class Simulation:
         self.time, self.step_index = time, int(step)
         self.clock_origin = (origin_time, int(origin_step), origin_dt)
         self.cache = self.cache.fresh()
-        self.hierarchy.reset()
+        self.hierarchy.restore(state)
 
     def sample_probes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.probes.sample(self.particles.pos, self.particles.p, self.particles.kind)
 
+    # --- the time loop ------------------------------------------------------------------------
 
-@dataclass
-class Snapshot:
-    step: int
-    time: float
-    pos: np.ndarray
-    vel: np.ndarray
-    p: np.ndarray
-    number_density: np.ndarray
-    free_surface: np.ndarray
+    def finished(self, t_end: float) -> bool:
+        return self.time >= t_end * (1.0 - 1e-12)
 
-
-@dataclass
-class SimulationResult:
-    """What simulate() returns: probe series (every step), snapshots, per-step statistics."""
-
-    case: Case
-    options: MethodOptions
-    dx: float
-    kind: np.ndarray
-    ids: np.ndarray
-    probe_names: tuple[str, ...]
-    times: np.ndarray
-    pressure: np.ndarray  # (steps, stations), rule mean-within-radius
-    pressure_nearest_wall: np.ndarray
-    snapshots: list[Snapshot]
-    stats: list[StepStats]
-
-    def probe(self, name: str) -> np.ndarray:
-        return self.pressure[:, self.probe_names.index(name)]
-
-    def seconds(self) -> dict[str, float]:
-        total: dict[str, float] = {}
-        for s in self.stats:
-            for key, value in s.seconds.items():
-                total[key] = total.get(key, 0.0) + value
-        return total
-
-
-def snapshot(sim: Simulation) -> Snapshot:
-    part = sim.particles
-    return Snapshot(sim.step_index, sim.time, part.pos.copy(), part.vel.copy(), part.p.copy(),
-                    sim.number_density.copy(), sim.free_surface.copy())
+    def advance(self, t_end: float, schedule: OutputSchedule | StepSchedule, observers=(),
+                max_steps: int | None = None) -> None:
+        """Steps until ``t_end`` (or ``max_steps`` steps in all); after every step each observer
+        is called as ``observer(simulation, stats, snapshot_due)``. A snapshot is due at the
+        schedule's output times and after the last step. The only time loop of mpsval:
+        simulate(), the runner and the V&V use it."""
+        while not self.finished(t_end) and (max_steps is None or self.step_index < max_steps):
+            stats = self.step()
+            last = self.finished(t_end) or (max_steps is not None and self.step_index >= max_steps)
+            due = schedule.due(self) or last
+            for observer in observers:
+                observer(self, stats, due)
 
 
 class OutputSchedule:
@@ -374,7 +303,8 @@ class OutputSchedule:
         self.interval = fk.positive("output_interval", interval)
         self.next_time = interval if next_time is None else next_time
 
-    def due(self, time: float) -> bool:
+    def due(self, sim: Simulation) -> bool:
+        time = sim.time
         if time < self.next_time * (1.0 - 1e-9):
             return False
         while self.next_time <= time * (1.0 + 1e-9):
@@ -382,50 +312,35 @@ class OutputSchedule:
         return True
 
 
+class StepSchedule:
+    """Snapshots every ``every`` steps."""
+
+    def __init__(self, every: int):
+        if int(every) < 1:
+            raise ValueError(f"snapshot_every must be at least 1, got {every!r}")
+        self.every = int(every)
+
+    def due(self, sim: Simulation) -> bool:
+        return sim.step_index % self.every == 0
+
+
 def resolve(case: Case, method: str | MethodOptions | None, dx: float | None, t_end: float | None,
             options: dict | None) -> tuple[MethodOptions, float, float]:
-    """Options, dx and t_end of a run: the call's values over the case's own."""
-    if method is None:
-        opts = method_options(case.method, {**case.options, **(options or {})})
-    else:
+    """Options, dx and t_end of a run: the call's values over the case's own.
+
+    A preset name (or None: the case's method) takes the case's ``[options]`` and then
+    ``options`` over it; a MethodOptions object is used as given, with ``options`` over it.
+    Errors are OptionError naming the field."""
+    if isinstance(method, MethodOptions):
         opts = method_options(method, options)
+    else:
+        preset = method_options(case.method if method is None else method)
+        try:
+            opts = method_options(preset, {**case.options, **(options or {})})
+        except OptionError as error:
+            raise OptionError(f"options: {error}") from None
     dx = case.dx if dx is None else fk.positive("dx", dx)
     t_end = case.t_end if t_end is None else fk.positive("t_end", t_end)
     return opts, dx, t_end
 
 
-def finished(sim: Simulation, t_end: float) -> bool:
-    return sim.time >= t_end * (1.0 - 1e-12)
-
-
-def simulate(case: Case, method: str | MethodOptions | None = None, dx: float | None = None,
-             t_end: float | None = None, options: dict | None = None, snapshot_every: int | None = None,
-             max_steps: int | None = None, progress=None) -> SimulationResult:
-    """Runs a case in memory.
-
-    ``method`` is a preset name (mps, cmps, cmps-sbv, cmps-hs) or MethodOptions (default: the
-    case's own method and options); ``options`` overrides single fields. Snapshots are taken
-    every ``snapshot_every`` steps, or, by default, at the first step at or after each multiple
-    of the case's output interval. ``progress`` is called with (simulation, stats) after every step.
-    """
-    opts, dx, t_end = resolve(case, method, dx, t_end, options)
-    sim = Simulation(case, opts, dx)
-    schedule = OutputSchedule(case.output_interval)
-    snapshots = [snapshot(sim)]
-    times, pressure, nearest, stats = [], [], [], []
-    while not finished(sim, t_end) and (max_steps is None or sim.step_index < max_steps):
-        s = sim.step()
-        stats.append(s)
-        mean, raw = sim.sample_probes()
-        times.append(sim.time)
-        pressure.append(mean)
-        nearest.append(raw)
-        due = (sim.step_index % snapshot_every == 0) if snapshot_every else schedule.due(sim.time)
-        if due:
-            snapshots.append(snapshot(sim))
-        if progress is not None:
-            progress(sim, s)
-    stations = len(sim.probes.names)
-    return SimulationResult(case, opts, dx, sim.particles.kind.copy(), sim.particles.ids.copy(), sim.probes.names,
-                            np.array(times), np.array(pressure).reshape(-1, stations),
-                            np.array(nearest).reshape(-1, stations), snapshots, stats)

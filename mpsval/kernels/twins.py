@@ -1,4 +1,4 @@
-"""Readable NumPy twins of the Fortran kernels, with the signatures of :mod:`mpsval.kernels`.
+"""Readable NumPy twins of the Fortran kernels, with the signatures of :mod:`mpsval.kernels.compiled`.
 
 They exist so that tests can check every kernel against an independent, plainly written
 implementation of the same equation (Gotoh & Khayyer 2008). They are vectorised over the pairs
@@ -13,14 +13,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from mpsval.kernels import (
-    KIND_DUMMY,
-    KIND_FLUID,
-    ROLE_DIRICHLET,
-    ROLE_EXCLUDED,
-    ROLE_UNKNOWN,
-    Neighbours,
-)
+from mpsval.kernels.arrays import Neighbours
+from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, ROLE_DIRICHLET, ROLE_EXCLUDED, ROLE_UNKNOWN
 
 
 def weight(r, re) -> np.ndarray:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from mpsval.kernels import KIND_DUMMY, KIND_FLUID, KIND_WALL
+from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 
 KIND_NAMES = {KIND_FLUID: "fluid", KIND_WALL: "wall", KIND_DUMMY: "dummy"}
 

@@ -12,7 +12,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from mpsval import run_archive as ra
+from mpsval.io import run_archive as ra
 
 VTK_TYPES = {np.dtype("float32"): "Float32", np.dtype("float64"): "Float64", np.dtype("int32"): "Int32",
              np.dtype("int64"): "Int64", np.dtype("int8"): "Int8", np.dtype("uint8"): "UInt8"}

@@ -1,11 +1,11 @@
 """Solving the pressure Poisson equation with scipy (and pyamg).
 
 The Eq. 6 matrix L assembled by the Fortran kernel is negative semi-definite; the solvers work
-on the symmetric positive (semi-)definite A = -L. With ``amg`` the multigrid hierarchy is the
-costly part (about as much as the solve itself on the dam break at dx = 5 mm); a
-:class:`HierarchyCache` keeps it across steps as the preconditioner of later systems. A system in which a connected group of unknown
-particles touches no Dirichlet particle (an isolated, fully confined cluster) has no unique
-solution and is refused with a message instead of being solved.
+on the symmetric positive (semi-)definite A = -L. With ``amg`` the multigrid set-up is the
+costly part (reports/bench/dam_break.csv, ``setup_us``); a :class:`HierarchyCache` keeps it
+across steps as the preconditioner of later systems. A system in which a connected group of
+unknown particles touches no Dirichlet particle (an isolated, fully confined cluster) has no
+unique solution and is refused with a message instead of being solved.
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ class PPESolution:
 
 
 #: pre- and post-smoothing of the V-cycle: one forward then one backward Gauss-Seidel sweep keeps
-#: the cycle symmetric (a valid CG preconditioner) at half the cost of pyamg's default symmetric
-#: sweeps (measured on the dam break at dx = 5 mm: 16 iterations at 1.55 ms against 12 at 2.42 ms)
+#: the cycle symmetric (a valid CG preconditioner) with half the sweeps of pyamg's default
+#: symmetric smoother
 SMOOTHING = {"presmoother": ("gauss_seidel", {"sweep": "forward"}),
              "postsmoother": ("gauss_seidel", {"sweep": "backward"})}
 
@@ -93,19 +93,18 @@ class HierarchyCache:
 
     The hierarchy is rebuilt once the iterations spent beyond those of the solve right after the
     set-up add up to the cost of a set-up (the rent-or-buy rule of online algorithms: what staleness
-    has cost is never let grow past what a fresh set-up would have cost). That cost is counted in iterations, so that the schedule, and the
-    run, do not depend on the machine's speed: ``setup_cost`` = 25, measured on the dam break at
-    dx = 5 mm (pyamg's set-up 26 ms, one CG iteration with its V-cycle 1.05 ms; in the solver, with
-    the padded system and the per-solve overheads, 44 ms and about 1.5 ms; both grow as N). A
-    rule of rebuilding once a solve needs 1.5 times the first one's iterations set up every 5
-    steps there (94 set-ups in the 500 steps of benchmarks/solver.py at 14.5 iterations a step;
-    65 with this rule, at 14.8).
+    has cost is never let grow past what a fresh set-up would have cost). That cost is counted in
+    iterations, so that the schedule, and the run, do not depend on the machine's speed:
+    ``setup_cost`` is one set-up's cost over one iteration's, both measured by ``make bench``
+    (reports/bench/dam_break.csv: ``setup_us`` against ``ppe_solve`` / ``iterations`` of the
+    ``amg`` rows). The hierarchy and the counters are part of the simulation's restart state.
     """
 
     def __init__(self, size: int, setup_cost: float = 25.0):
         self.size = int(size)
         self.setup_cost = float(setup_cost)
         self._hierarchy = None
+        self._system: sp.csr_matrix | None = None
         self._baseline: int | None = None
         self._excess = 0
         self.setups = 0
@@ -113,11 +112,8 @@ class HierarchyCache:
 
     def preconditioner(self, a: sp.csr_matrix, rows: np.ndarray) -> spla.LinearOperator:
         if self._hierarchy is None:
-            start = time.perf_counter()
-            self._hierarchy = VCycle(padded_system(a, rows, self.size))
-            self.setup_seconds += time.perf_counter() - start
+            self._set_up(padded_system(a, rows, self.size))
             self._baseline = None
-            self.setups += 1
         hierarchy, slots = self._hierarchy, np.zeros(self.size)
 
         def apply(v):
@@ -126,9 +122,38 @@ class HierarchyCache:
 
         return spla.LinearOperator(a.shape, matvec=apply, dtype=np.float64)
 
+    def _set_up(self, system: sp.csr_matrix) -> None:
+        start = time.perf_counter()
+        self._system = system
+        self._hierarchy = VCycle(system)
+        self.setup_seconds += time.perf_counter() - start
+        self.setups += 1
+
     def reset(self) -> None:
         """The next system builds a new hierarchy."""
         self._hierarchy = None
+
+    def state(self) -> dict[str, np.ndarray]:
+        """What a bitwise restart needs: the system the hierarchy was built on (its set-up is
+        deterministic, see VCycle) and the counters of the rebuild rule."""
+        live = self._hierarchy is not None
+        system = self._system if live else sp.csr_matrix((0, 0))
+        counters = [float(live), -1.0 if self._baseline is None else float(self._baseline), float(self._excess)]
+        return {"amg_data": system.data, "amg_indices": system.indices.astype(np.int64),
+                "amg_indptr": system.indptr.astype(np.int64), "amg_counters": np.array(counters)}
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """The hierarchy and rebuild counters of :meth:`state` (rebuilt from the saved system)."""
+        if "amg_counters" not in state:  # a checkpoint written before the hierarchy was saved
+            self.reset()
+            return
+        live, baseline, excess = (float(v) for v in state["amg_counters"])
+        self._hierarchy = None
+        if live:
+            self._set_up(sp.csr_matrix((state["amg_data"], state["amg_indices"], state["amg_indptr"]),
+                                       shape=(self.size, self.size)))
+        self._baseline = None if baseline < 0 else int(baseline)
+        self._excess = int(excess)
 
     def record(self, iterations: int) -> None:
         if self._baseline is None:
@@ -195,8 +220,8 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
         a = (a + compressibility_shift * sp.identity(size, format="csr")).tocsr()
     b = -rhs
     if solver == "direct":
-        # A is symmetric: a symmetric ordering halves the fill of SuperLU's default (measured
-        # 0.15 s against 0.37 s on the 7 k-unknown dam break at dx = 5 mm)
+        # A is symmetric: a symmetric minimum-degree ordering on A + A^T keeps SuperLU's fill
+        # below that of its default column ordering
         x = spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True}).solve(b)
         iterations = 1
     else:

@@ -11,19 +11,16 @@ from __future__ import annotations
 
 import difflib
 import math
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
-from mpsval.cases import Case, Gauge
-from mpsval.options import OptionError, method_options
-from mpsval.particles import Polygon, Rectangle, Tank
-from mpsval.probes import SAMPLING_RULE
-from mpsval.solver import ON_LEAVE
+from mpsval.cases import ON_LEAVE, SAMPLING_RULE, Case, Gauge
+from mpsval.cases.geometry import Polygon, Rectangle, Tank
 
 
 class CaseFileError(ValueError):
@@ -141,22 +138,13 @@ def _gravity(name, value):
     return _vector(2)(name, value)
 
 
-def _method(name, value):
-    value = _text(name, value)
-    try:
-        method_options(value)
-    except OptionError as error:
-        raise CaseFileError(str(error)) from None
-    return value
-
-
 CASE_SCHEMA = {
     "name": Field(_name, required=True),
     "description": Field(_text, default=""),
     "dx": Field(POSITIVE, required=True),
     "t_end": Field(POSITIVE, required=True),
     "output_interval": Field(POSITIVE, default=0.01),
-    "method": Field(_method, default="cmps-hs"),
+    "method": Field(_text, default="cmps-hs"),
     "options": Field(_table, default={}),
     "rho": Field(POSITIVE, default=1000.0),
     "nu": Field(_number(0.0), default=1.0e-6),
@@ -182,10 +170,6 @@ def _choice(name, value, allowed):
 def parse_case(data: dict) -> Case:
     """A Case from the parsed TOML table, or CaseFileError."""
     v = _fields("case", data, CASE_SCHEMA)
-    try:
-        method_options(v["method"], v["options"])
-    except OptionError as error:
-        raise CaseFileError(f"options: {error}") from None
     tank = None
     if v["tank"] is not None:
         t = _fields("tank", v["tank"], {"width": Field(POSITIVE, required=True), "height": Field(POSITIVE, required=True)})

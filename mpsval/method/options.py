@@ -80,15 +80,13 @@ class MethodOptions:
     - viscous_number = 0.125: dt <= viscous_number * l0^2 / nu, the explicit-diffusion limit of
       the prediction step (Eq. 20) in 2-D with margin.
     - ppe_solver = "amg" (CG preconditioned by one smoothed-aggregation V-cycle whose hierarchy is
-      kept across steps, ppe.HierarchyCache): the fastest in benchmarks/solver.py on the dam break
-      at dx = 5 mm, 600 steps, 1 thread (measured 3.6 us per particle-step for the solve against
-      4.0 for Jacobi-preconditioned "cg" and about 14 for the sparse "direct" solver), and the one
-      whose iterations stay flat as the particle count grows (the scaling series of that file).
-    - ppe_tolerance = 1e-6 (relative residual of the iterative solvers). The solver error it leaves
-      is below 1e-5 rho g H (measured against the direct solution on the dam break at dx = 5 mm,
-      steps 60 and 400: at most 9.4e-6 rho g H; tests/test_ppe.py asserts 1e-4 rho g H at dx =
-      10 mm), five orders below the step-to-step pressure noise of the method (0.3-2 rho g H at a
-      gauge). 1e-9, the former default, costs 1.5 times the iterations for no visible difference.
+      kept across steps, ppe.HierarchyCache): chosen as the fastest solve on the dam break at
+      dx = 5 mm (``make bench``: reports/bench/dam_break.csv, column ``ppe_solve`` per ``solver``)
+      and the one whose iterations stay flat as the particle count grows (reports/bench/
+      scaling.csv, column ``iterations`` against ``n``).
+    - ppe_tolerance = 1e-6 (relative residual of the iterative solvers): the solver error it
+      leaves must stay far below the pressure noise of the method; tests/test_ppe.py bounds it by
+      1e-4 rho g H against the direct solution on the dam break.
     - clip_negative_pressure = True: negative pressures set to zero after the solve, as standard
       MPS codes do, so that the free surface does not pull fluid.
     - collision = True; collision_distance_over_l0 = 0.8, restitution = 0.2: the collision model

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 
-from mpsval.archive import read_vv_archive
+from mpsval.io.vv_archive import read_vv_archive
 
 SUMMARY_NAME = "summary.md"
 PLOT_DIR = "plots"
@@ -76,7 +76,7 @@ def _gates(conv: xr.Dataset) -> list[str]:
     lines += [f"- {rule}" for rule in dict.fromkeys(conv.order_rule.values.ravel())]
     if missed:
         lines += ["", "Misses:", ""]
-        for index in zip(*np.nonzero(checks.values == 0)):
+        for index in zip(*np.nonzero(checks.values == 0), strict=False):
             case = checks[index]
             dim, op, distribution, re = (case[c].item() for c in ("space_dim", "operator", "distribution", "re_over_l0"))
             sel = {"space_dim": dim, "operator": op, "distribution": distribution, "re_over_l0": re}
@@ -136,7 +136,7 @@ def _consistency(conv: xr.Dataset) -> list[str]:
     differs = (abs(conv.rounded_consistency_ratio - conv.consistency_ratio) > exact) | \
               (conv.rounded_consistency_residual > exact + conv.consistency_residual)
     rows = [row for row, check in zip(_ratio_rows(conv, "rounded_consistency_ratio", "rounded_consistency_residual"),
-                                      conv.consistency_check.values)
+                                      conv.consistency_check.values, strict=False)
             if bool(differs.sel(consistency_check=check).any())]
     lines += _table(header, rows) if rows else ["none."]
     return lines + [""]
@@ -184,7 +184,8 @@ def _conservation(cons: xr.Dataset) -> list[str]:
             linear, angular = one.pairwise_linear_momentum.item(), one.pairwise_angular_momentum.item()
             pairs = ("antisymmetric" if one.pairs_antisymmetric.item() else "not antisymmetric") + \
                     (", radial" if one.pairs_radial.item() else "")
-            verdict = lambda x: "conserved" if x <= bound else "not conserved"
+            def verdict(x):
+                return "conserved" if x <= bound else "not conserved"
             rows.append([_dim_label(dim), f"{one.concern.item()} = {one.option_value.item()}",
                          str(int(one.particles.item())), f"{linear:.2e} ({verdict(linear)})",
                          f"{angular:.2e} ({verdict(angular)})", pairs])
@@ -199,7 +200,7 @@ def plot_convergence(conv: xr.Dataset, op: str, path: Path) -> Path:
     fig, axes = plt.subplots(1, len(dims), figsize=(5.5 * len(dims), 4.4), squeeze=False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = ["-", "--", ":"]
-    for ax, dim in zip(axes[0], dims):
+    for ax, dim in zip(axes[0], dims, strict=False):
         l0 = one.l0.sel(space_dim=dim).values
         for g, distribution in enumerate(one.distribution.values):
             for r, re in enumerate(one.re_over_l0.values):

@@ -10,8 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from mpsval import run_archive as ra
-from mpsval.kernels import KIND_DUMMY
+from mpsval.io import run_archive as ra
+from mpsval.kernels.constants import KIND_DUMMY
 
 
 def plot_probes(run_dir: Path, out: Path) -> Path:

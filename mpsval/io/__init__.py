@@ -1,0 +1,2 @@
+"""Input and output: the run archive (CF netCDF), the V&V archive, provenance, ParaView export,
+plots and run summaries."""

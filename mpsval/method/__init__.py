@@ -1,0 +1,2 @@
+"""The method: options and presets, the semi-implicit step and its time loop, the PPE solve
+(scipy, pyamg), the neighbour cache and the gauges."""

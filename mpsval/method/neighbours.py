@@ -1,0 +1,53 @@
+"""The neighbour lists of a step and the Verlet cache that reuses them across steps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mpsval.kernels import compiled as fk
+
+
+@dataclass(frozen=True)
+class NeighbourLists:
+    """The lists of one step: ``wide`` over all particles for the Laplacian radius, ``near`` over
+    all particles and ``pressure`` over the pressure particles for the shorter radius of the
+    number density and the gradient (a list cut to the radius an operator uses saves it from
+    visiting the pairs it would discard: about 3 in 4 at re = 2.1 l0 against 4.0 l0)."""
+
+    wide: fk.Neighbours
+    near: fk.Neighbours
+    pressure: fk.Neighbours
+
+
+class NeighbourCache:
+    """A Verlet list: one CSR list of radius re + skin serves every step until some particle
+    has moved half the skin since it was built. Operators cut each pair at their own re and rows
+    are in ascending order, so results are bitwise the same whenever the list is rebuilt."""
+
+    def __init__(self, wide_radius: float, near_radius: float, skin: float, n_pressure: int):
+        self.wide_radius = wide_radius
+        self.near_radius = near_radius
+        self.skin = skin
+        self.n_pressure = n_pressure
+        self._lists: NeighbourLists | None = None
+        self._anchor: np.ndarray | None = None
+
+    def get(self, pos: np.ndarray) -> tuple[NeighbourLists, bool]:
+        """(the lists for these positions, rebuilt?)."""
+        if self._lists is not None and not self._moved_too_far(pos):
+            return self._lists, False
+        wide = fk.neighbours(pos, self.wide_radius + self.skin)
+        near_radius = self.near_radius + self.skin
+        near = fk.sublist(pos, wide, near_radius) if near_radius < wide.radius else wide
+        self._lists = NeighbourLists(wide, near, fk.sublist(pos, near, near_radius, self.n_pressure))
+        self._anchor = pos.copy()
+        return self._lists, True
+
+    def _moved_too_far(self, pos: np.ndarray) -> bool:
+        displacement2 = ((pos - self._anchor) ** 2).sum(axis=1).max(initial=0.0)
+        return bool(displacement2 > (0.5 * self.skin) ** 2)
+
+    def fresh(self) -> NeighbourCache:
+        return NeighbourCache(self.wide_radius, self.near_radius, self.skin, self.n_pressure)
