@@ -282,16 +282,16 @@ class Simulation:
     def finished(self, t_end: float) -> bool:
         return self.time >= t_end * (1.0 - 1e-12)
 
-    def advance(self, t_end: float, schedule: OutputSchedule | StepSchedule, observers=(),
+    def advance(self, t_end: float, schedule: OutputSchedule | StepSchedule | None = None, observers=(),
                 max_steps: int | None = None) -> None:
         """Steps until ``t_end`` (or ``max_steps`` steps in all); after every step each observer
         is called as ``observer(simulation, stats, snapshot_due)``. A snapshot is due at the
-        schedule's output times and after the last step. The only time loop of mpsval:
+        schedule's output times (none without one) and after the last step. The only time loop of mpsval:
         simulate(), the runner and the V&V use it."""
         while not self.finished(t_end) and (max_steps is None or self.step_index < max_steps):
             stats = self.step()
             last = self.finished(t_end) or (max_steps is not None and self.step_index >= max_steps)
-            due = schedule.due(self) or last
+            due = (schedule is not None and schedule.due(self)) or last
             for observer in observers:
                 observer(self, stats, due)
 

@@ -14,6 +14,8 @@ half of those neighbours in, which matters for the operators whose weight does n
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,8 +68,7 @@ class RelaxedDistribution(Distribution):
         case = Case(name="settling", description="hydrostatic settling for the relaxed distribution",
                     fluid=(Rectangle(0.0, 0.0, length, length),), dx=l0, t_end=1.0, tank=Tank(length, 2.0 * length))
         sim = Simulation(case, method_options("cmps"), l0)
-        for _ in range(RELAX_STEPS):
-            sim.step()
+        sim.advance(math.inf, max_steps=RELAX_STEPS)
         return np.ascontiguousarray(sim.particles.pos[: sim.n_fluid])
 
     def available(self, dim: int) -> bool:
