@@ -15,7 +15,6 @@ half of those neighbours in, which matters for the operators whose weight does n
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
