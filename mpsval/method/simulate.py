@@ -93,7 +93,8 @@ def simulate(case: Case, method: str | MethodOptions | None = None, dx: float | 
     recorder = _Recorder(sim)
     observers = [recorder] if progress is None else [recorder, lambda s, stats, _: progress(s, stats)]
     sim.advance(t_end, schedule, observers, max_steps=max_steps)
-    stations = len(sim.probes.names)
+    shape = (len(recorder.times), len(sim.probes.names))  # explicit: a case may have no gauge
     return SimulationResult(case, opts, dx, sim.particles.kind.copy(), sim.particles.ids.copy(), sim.probes.names,
-                            np.array(recorder.times), np.array(recorder.pressure).reshape(-1, stations),
-                            np.array(recorder.nearest).reshape(-1, stations), recorder.snapshots, recorder.stats)
+                            np.array(recorder.times), np.array(recorder.pressure, dtype=np.float64).reshape(shape),
+                            np.array(recorder.nearest, dtype=np.float64).reshape(shape), recorder.snapshots,
+                            recorder.stats)
