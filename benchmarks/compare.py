@@ -33,10 +33,15 @@ if baseline:
     sys.path.insert(0, baseline)
 import mpsval
 assert (os.path.dirname(mpsval.__file__) == os.path.join(baseline, "mpsval")) if baseline else True, mpsval.__file__
-from mpsval.kernels import compiled as fk
 from mpsval.cases.builtin import builtin_case
-from mpsval.method.options import method_options
-from mpsval.method.step import Simulation
+try:
+    from mpsval.kernels import compiled as fk
+    from mpsval.method.options import method_options
+    from mpsval.method.step import Simulation
+except ImportError:  # a baseline from before the package layout of issue 10
+    from mpsval import kernels as fk
+    from mpsval.options import method_options
+    from mpsval.solver import Simulation
 steps, overrides = int(sys.argv[1]), json.loads(sys.argv[2])
 fk.set_threads(1)
 options = method_options("cmps-hs", overrides)
