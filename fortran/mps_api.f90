@@ -1,22 +1,30 @@
 !> The f2py boundary of mpsval: flat subroutines with explicit shapes, real(c_double) and
 !> integer(c_int64_t) arguments only, and an info code instead of any stop. Positions arrive as
 !> pos(dim, n), the Fortran view of a C-ordered (n, dim) NumPy array; neighbour lists are CSR
-!> with 0-based indices. Validation of shapes and dtypes happens in mpsval/kernels.py.
+!> with 0-based indices. Validation of shapes and dtypes happens in mpsval/kernels/compiled.py.
 module mps_api
   use, intrinsic :: iso_c_binding, only: c_double, c_int64_t
   use mps_weight, only: weight, reference_lattice, lattice_inverse_distance_sum
-  use mps_neighbours, only: count_neighbours, fill_neighbours, check_csr, count_sublist, fill_sublist
+  use mps_neighbours, only: count_neighbours, fill_neighbours, count_sublist, fill_sublist
   use mps_operators, only: number_density, gradient_standard, gradient_cmps, &
                            laplacian_scalar, laplacian_vector, viscous_sbv, number_density_rate, &
                            viscous_sbv_normalised, number_density_rate_normalised, gradient_cmps_corrected
-  use mps_ppe, only: source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix
-  use mps_boundary, only: ppe_role, collision
+  use mps_ppe, only: source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
+                     defined_role_unknown => role_unknown, defined_role_dirichlet => role_dirichlet, &
+                     defined_role_excluded => role_excluded
+  use mps_boundary, only: ppe_role, collision, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
+                          defined_kind_dummy => kind_dummy
+  use mps_kinds, only: defined_info_ok => info_ok, defined_info_bad_dim => info_bad_dim, &
+                       defined_info_bad_radius => info_bad_radius, defined_info_nonfinite => info_nonfinite, &
+                       defined_info_coincident => info_coincident, defined_info_bad_csr => info_bad_csr, &
+                       defined_info_grid_too_large => info_grid_too_large, defined_info_bad_size => info_bad_size, &
+                       defined_info_bad_role => info_bad_role, defined_info_unsorted_rows => info_unsorted_rows
   use omp_lib, only: omp_get_max_threads, omp_get_num_threads, omp_set_num_threads
   implicit none
   private
 
-  public :: api_weight, api_reference_lattice, api_count_neighbours, api_fill_neighbours, &
-            api_check_csr, api_count_sublist, api_fill_sublist, api_number_density, api_gradient_standard, api_gradient_cmps, &
+  public :: api_constants, api_weight, api_reference_lattice, api_count_neighbours, api_fill_neighbours, &
+            api_count_sublist, api_fill_sublist, api_number_density, api_gradient_standard, api_gradient_cmps, &
             api_laplacian_scalar, api_laplacian_vector, api_viscous_sbv, &
             api_number_density_rate, api_ppe_source_density, api_ppe_source_hs, api_ppe_roles, &
             api_count_laplacian_matrix, api_fill_laplacian_matrix, api_threads, api_set_threads, &
@@ -24,6 +32,37 @@ module mps_api
             api_viscous_sbv_normalised, api_number_density_rate_normalised, api_gradient_cmps_corrected
 
 contains
+
+  !> The codes shared with Python, under the names of the modules that define them: particle
+  !> kinds (mps_boundary), PPE roles (mps_ppe; Dirichlet = free surface, Gotoh & Khayyer 2008
+  !> Sec. 2) and info codes (mps_kinds). mpsval/kernels/constants.py mirrors them and
+  !> tests/test_kernel_constants.py checks the mirrors against this routine.
+  subroutine api_constants(kind_fluid, kind_wall, kind_dummy, role_unknown, role_dirichlet, role_excluded, &
+                           info_ok, info_bad_dim, info_bad_radius, info_nonfinite, info_coincident, &
+                           info_bad_csr, info_grid_too_large, info_bad_size, info_bad_role, info_unsorted_rows)
+    !f2py threadsafe
+    integer(c_int64_t), intent(out) :: kind_fluid, kind_wall, kind_dummy
+    integer(c_int64_t), intent(out) :: role_unknown, role_dirichlet, role_excluded
+    integer(c_int64_t), intent(out) :: info_ok, info_bad_dim, info_bad_radius, info_nonfinite, info_coincident, &
+                                       info_bad_csr, info_grid_too_large, info_bad_size, info_bad_role, &
+                                       info_unsorted_rows
+    kind_fluid = defined_kind_fluid
+    kind_wall = defined_kind_wall
+    kind_dummy = defined_kind_dummy
+    role_unknown = defined_role_unknown
+    role_dirichlet = defined_role_dirichlet
+    role_excluded = defined_role_excluded
+    info_ok = defined_info_ok
+    info_bad_dim = defined_info_bad_dim
+    info_bad_radius = defined_info_bad_radius
+    info_nonfinite = defined_info_nonfinite
+    info_coincident = defined_info_coincident
+    info_bad_csr = defined_info_bad_csr
+    info_grid_too_large = defined_info_grid_too_large
+    info_bad_size = defined_info_bad_size
+    info_bad_role = defined_info_bad_role
+    info_unsorted_rows = defined_info_unsorted_rows
+  end subroutine api_constants
 
   !> Kernel w(r) of Eq. 9 for an array of distances.
   subroutine api_weight(n, r, re, w)
@@ -99,15 +138,6 @@ contains
     integer(c_int64_t), intent(out) :: info
     call fill_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_nnz, sub_offsets, sub_indices, info)
   end subroutine api_fill_sublist
-
-  !> Structural check of a CSR neighbour list (offsets monotone from 0 to nnz, indices in [0, n)).
-  subroutine api_check_csr(n, nnz, offsets, indices, info)
-    !f2py threadsafe
-    integer(c_int64_t), intent(in) :: n, nnz
-    integer(c_int64_t), intent(in) :: offsets(0:n), indices(nnz)
-    integer(c_int64_t), intent(out) :: info
-    call check_csr(n, nnz, offsets, indices, info)
-  end subroutine api_check_csr
 
   !> Particle number density (Eq. 8).
   subroutine api_number_density(dim, n, pos, nnz, offsets, indices, re, nd, info)

@@ -9,7 +9,8 @@ module mps_kinds
   integer, parameter, public :: dp = c_double
   integer, parameter, public :: i8 = c_int64_t
 
-  !> info codes returned by every kernel (0 = success); mirrored in mpsval/kernels.py
+  !> info codes returned by every kernel (0 = success); mps_api's api_constants exports them and
+  !> tests/test_kernel_constants.py checks their mirrors in mpsval/kernels/constants.py
   integer(i8), parameter, public :: info_ok = 0_i8
   integer(i8), parameter, public :: info_bad_dim = 1_i8
   integer(i8), parameter, public :: info_bad_radius = 2_i8
@@ -19,4 +20,5 @@ module mps_kinds
   integer(i8), parameter, public :: info_grid_too_large = 6_i8
   integer(i8), parameter, public :: info_bad_size = 7_i8
   integer(i8), parameter, public :: info_bad_role = 8_i8
+  integer(i8), parameter, public :: info_unsorted_rows = 9_i8
 end module mps_kinds

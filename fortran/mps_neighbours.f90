@@ -7,7 +7,7 @@ module mps_neighbours
   implicit none
   private
 
-  public :: count_neighbours, fill_neighbours, check_csr, count_sublist, fill_sublist, running_sum
+  public :: count_neighbours, fill_neighbours, count_sublist, fill_sublist, running_sum
 
   !> cells are a little larger than the radius so that rounding in the cell index can never
   !> push a particle at exactly the radius two cells away
@@ -346,28 +346,5 @@ contains
     end do
     if (p <= left) a(out:total) = buffer(p:left)
   end subroutine merge_two
-
-  !> Structural check of a CSR neighbour list: offsets start at 0, never decrease and end at
-  !> nnz; every index lies in [0, n).
-  pure subroutine check_csr(n, nnz, offsets, indices, info)
-    integer(i8), intent(in) :: n, nnz
-    integer(i8), intent(in) :: offsets(0:n), indices(nnz)
-    integer(i8), intent(out) :: info
-    integer(i8) :: i
-    info = info_ok
-    if (offsets(0) /= 0_i8 .or. offsets(n) /= nnz) then
-      info = info_bad_csr
-      return
-    end if
-    do i = 1_i8, n
-      if (offsets(i) < offsets(i - 1_i8)) then
-        info = info_bad_csr
-        return
-      end if
-    end do
-    if (nnz > 0_i8) then
-      if (minval(indices) < 0_i8 .or. maxval(indices) >= n) info = info_bad_csr
-    end if
-  end subroutine check_csr
 
 end module mps_neighbours

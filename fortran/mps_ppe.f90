@@ -3,7 +3,7 @@
 !> (free surface), eliminated into the right-hand side; role_excluded (2) not in the PPE
 !> (dummy wall particles, which only complete the number density).
 module mps_ppe
-  use mps_kinds, only: dp, i8, info_ok, info_coincident, info_bad_role, info_bad_csr
+  use mps_kinds, only: dp, i8, info_ok, info_coincident, info_bad_role, info_bad_csr, info_unsorted_rows
   use mps_weight, only: weight
   use mps_operators, only: number_density_rate
   use mps_neighbours, only: running_sum
@@ -54,7 +54,9 @@ contains
   end subroutine unknown_rows
 
   !> Row offsets of the Eq. 6 Laplacian matrix over the unknowns: each row holds its diagonal
-  !> and one entry per unknown neighbour with w(r_ij) > 0.
+  !> and one entry per unknown neighbour with w(r_ij) > 0 (Eq. 9). A neighbour that is not
+  !> excluded and sits at the position of i (r_ij = 0, where w is infinite) returns
+  !> info_coincident, as the fill pass does.
   subroutine count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)
     integer(i8), intent(in) :: dim, n, nnz, nunknown
     real(dp), intent(in) :: pos(dim, n), re
@@ -62,7 +64,7 @@ contains
     integer(i8), intent(out) :: row_ptr(0:nunknown)
     integer(i8), intent(out) :: info
     integer(i8), allocatable :: row_of(:)
-    integer(i8) :: i, k, j, counted, row
+    integer(i8) :: i, k, j, counted, row, row_info
     real(dp) :: rij(dim), r
 
     row_ptr = 0_i8
@@ -73,27 +75,36 @@ contains
       info = info_bad_role
       return
     end if
-    !$omp parallel do schedule(static) private(k, j, rij, r, row)
+    row_info = info_ok
+    !$omp parallel do schedule(static) private(k, j, rij, r, row) reduction(max:row_info)
     do i = 1_i8, n
       row = row_of(i)
       if (row < 0_i8) cycle
       row_ptr(row + 1_i8) = 1_i8
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
         j = indices(k) + 1_i8
-        if (row_of(j) < 0_i8) cycle
+        if (role(j) == role_excluded) cycle
         rij = pos(:, j) - pos(:, i)
         r = sqrt(sum(rij * rij))
-        if (r < re) row_ptr(row + 1_i8) = row_ptr(row + 1_i8) + 1_i8
+        if (r >= re) cycle
+        if (r == 0.0_dp) then
+          row_info = max(row_info, info_coincident)
+          cycle
+        end if
+        if (row_of(j) >= 0_i8) row_ptr(row + 1_i8) = row_ptr(row + 1_i8) + 1_i8
       end do
     end do
     !$omp end parallel do
+    info = row_info
     call running_sum(row_ptr)
   end subroutine count_laplacian_matrix
 
   !> Entries of the Eq. 6 Laplacian matrix, 2 Ds / (n0 lambda) [w_ij (j /= i), -sum_j w_ij (j = i)],
-  !> over the unknowns, columns ascending, and the Dirichlet part that moves to the right-hand
-  !> side: dirichlet_term(row) = 2 Ds / (n0 lambda) sum_{j Dirichlet} w_ij p_j, so that
-  !> A p_unknown = rhs - dirichlet_term.
+  !> over the unknowns, and the Dirichlet part that moves to the right-hand side:
+  !> dirichlet_term(row) = 2 Ds / (n0 lambda) sum_{j Dirichlet} w_ij p_j, so that
+  !> A p_unknown = rhs - dirichlet_term. Columns come out in the order of the neighbour rows;
+  !> a row whose columns are not strictly ascending (an unsorted or repeated neighbour row)
+  !> returns info_unsorted_rows, so that the caller may declare the CSR matrix sorted.
   subroutine fill_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
                                    nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
     integer(i8), intent(in) :: dim, n, nnz, nunknown, nnz_matrix
@@ -167,6 +178,9 @@ contains
       cols(diag_slot) = row
       vals(diag_slot) = -scale * diag
       dirichlet_term(row + 1_i8) = scale * bc
+      do slot = row_ptr(row) + 2_i8, row_ptr(row + 1_i8)
+        if (cols(slot) <= cols(slot - 1_i8)) row_info = max(row_info, info_unsorted_rows)
+      end do
     end do
     !$omp end parallel do
     info = row_info

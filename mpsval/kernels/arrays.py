@@ -7,10 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mpsval.kernels.constants import INFO_MESSAGES
-
-#: info code of an inconsistent CSR list (mps_neighbours.check_csr)
-INFO_CSR = 5
+from mpsval.kernels.constants import INFO_BAD_CSR, INFO_MESSAGES
 
 
 def checked_array(name: str, value, shape: tuple[int, ...], dtype) -> np.ndarray:
@@ -87,7 +84,7 @@ class Neighbours:
         consistent = (offsets[0] == 0 and offsets[-1] == indices.size and bool((np.diff(offsets) >= 0).all())
                       and (indices.size == 0 or (indices.min() >= 0 and indices.max() < n)))
         if not consistent:
-            raise CSRError(f"neighbour list: {INFO_MESSAGES[INFO_CSR]}")
+            raise CSRError(f"neighbour list: {INFO_MESSAGES[INFO_BAD_CSR]}")
 
     @property
     def n(self) -> int:

@@ -33,6 +33,20 @@ class KernelError(RuntimeError):
         super().__init__(f"{kernel}: {reason} (info = {self.info})")
 
 
+#: the outputs of ``mps_api.api_constants``, in order: the Fortran names of the shared codes
+CONSTANT_NAMES = (
+    "kind_fluid", "kind_wall", "kind_dummy", "role_unknown", "role_dirichlet", "role_excluded",
+    "info_ok", "info_bad_dim", "info_bad_radius", "info_nonfinite", "info_coincident", "info_bad_csr",
+    "info_grid_too_large", "info_bad_size", "info_bad_role", "info_unsorted_rows",
+)
+
+
+def constants() -> dict[str, int]:
+    """The particle kinds, PPE roles and info codes as the Fortran modules define them, by their
+    Fortran names (:mod:`mpsval.kernels.constants` mirrors them in upper case)."""
+    return {name: int(value) for name, value in zip(CONSTANT_NAMES, _api.api_constants(), strict=True)}
+
+
 def _check_info(kernel: str, info) -> None:
     if int(info) != 0:
         raise KernelError(kernel, info)
@@ -272,7 +286,10 @@ def collision(pos, u, particle_kind, nbrs: Neighbours, distance, restitution) ->
 def laplacian_matrix(pos, role, p, nbrs: Neighbours, re, n0, lam) -> tuple[sp.csr_matrix, np.ndarray]:
     """The Eq. 6 Laplacian over the unknown particles (role 0) as a CSR matrix (rows in particle
     order), and the Dirichlet part ``2Ds/(n0 lambda) sum_{j Dirichlet} w_ij p_j`` of each row,
-    to be subtracted from the right-hand side. Excluded particles (role 2) take no part."""
+    to be subtracted from the right-hand side. Excluded particles (role 2) take no part.
+
+    Coincident particles are refused by the count pass (info 4); a neighbour row that is not
+    strictly ascending by the fill pass (info 9), since the matrix is declared sorted to scipy."""
     pos, re = _operator_inputs(pos, nbrs, re)
     n = pos.shape[0]
     role = int_array("role", role, (n,))
@@ -289,6 +306,7 @@ def laplacian_matrix(pos, role, p, nbrs: Neighbours, re, n0, lam) -> tuple[sp.cs
         nnz_matrix=nnz_matrix, row_ptr=row_ptr, **common)
     _check_info("fill_laplacian_matrix", info)
     matrix = sp.csr_matrix((vals, cols, row_ptr), shape=(nunknown, nunknown))
+    # promised to scipy because the fill pass returns INFO_UNSORTED_ROWS unless every row's columns rise strictly
     matrix.has_sorted_indices = True
     return matrix, dirichlet_term
 

@@ -1,6 +1,7 @@
 """Codes shared by the Fortran kernels and Python: particle kinds, PPE roles, info codes.
 
-The Fortran side defines them once, in ``mps_api`` (``api_constants`` returns them);
+The Fortran side defines them once (kinds in ``mps_boundary``, roles in ``mps_ppe``, info codes in
+``mps_kinds``) and ``mps_api.api_constants`` returns them under the same names, lower case;
 tests/test_kernel_constants.py asserts that these mirrors equal them.
 """
 
@@ -9,14 +10,28 @@ ROLE_UNKNOWN, ROLE_DIRICHLET, ROLE_EXCLUDED = 0, 1, 2
 #: particle kinds (mps_boundary), as stored in the run archive
 KIND_FLUID, KIND_WALL, KIND_DUMMY = 0, 1, 2
 
-#: the kernels' info codes and what each means to a user
+#: info codes of the kernels (mps_kinds); 0 is success
+INFO_OK = 0
+INFO_BAD_DIM = 1
+INFO_BAD_RADIUS = 2
+INFO_NONFINITE = 3
+INFO_COINCIDENT = 4
+INFO_BAD_CSR = 5
+INFO_GRID_TOO_LARGE = 6
+INFO_BAD_SIZE = 7
+INFO_BAD_ROLE = 8
+INFO_UNSORTED_ROWS = 9
+
+#: what each non-zero info code means to a user
 INFO_MESSAGES = {
-    1: "dim must be 2 or 3",
-    2: "the radius must be positive and finite",
-    3: "positions contain NaN or Inf",
-    4: "two particles occupy the same position (zero distance inside the kernel radius)",
-    5: "the CSR arrays are inconsistent (offsets must rise from 0 to nnz, indices lie in [0, n))",
-    6: "the particles span too many cells for the neighbour grid (a particle far outside the domain?)",
-    7: "array sizes are inconsistent",
-    8: "PPE roles must be 0 (unknown), 1 (Dirichlet) or 2 (excluded), with nunknown matching",
+    INFO_BAD_DIM: "dim must be 2 or 3",
+    INFO_BAD_RADIUS: "the radius must be positive and finite",
+    INFO_NONFINITE: "positions contain NaN or Inf",
+    INFO_COINCIDENT: "two particles occupy the same position (zero distance inside the kernel radius)",
+    INFO_BAD_CSR: "the CSR arrays are inconsistent (offsets must rise from 0 to nnz, indices lie in [0, n))",
+    INFO_GRID_TOO_LARGE: "the particles span too many cells for the neighbour grid (a particle far outside the domain?)",
+    INFO_BAD_SIZE: "array sizes are inconsistent",
+    INFO_BAD_ROLE: "PPE roles must be 0 (unknown), 1 (Dirichlet) or 2 (excluded), with nunknown matching",
+    INFO_UNSORTED_ROWS: "a neighbour-list row is not in strictly ascending order (the PPE matrix needs sorted, "
+                        "unrepeated columns)",
 }
