@@ -235,17 +235,31 @@ def read_all(run_dir):
 
 
 @pytest.mark.slow
+def newest_checkpoint_step(run_dir) -> int:
+    """Step of the newest checkpoint (state_<step>.npz, written by rename), or -1."""
+    steps = [int(path.stem.split("_")[1]) for path in (run_dir / ra.CHECKPOINTS).glob("state_*.npz")]
+    return max(steps, default=-1)
+
+
 def test_kill_9_then_resume_is_bitwise_identical(case_file, tmp_path):
     command, env = run_command(case_file, tmp_path / "reference")
     subprocess.run(command, env=env, check=True, capture_output=True)
     reference_particles, reference_probes = read_all(tmp_path / "reference")
+    total_steps = len(reference_probes["time"])  # one probe record per step
     rng = random.Random(2026)
     interrupted = 0
     for attempt in range(5):
         out = tmp_path / f"killed{attempt}"
         command, env = run_command(case_file, out)
         process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(1.2, 4.0))
+        # the kill falls at a random point of the run's progress, not of the wall clock, so that a
+        # slow or busy machine moves it no nearer the start or the end: once a checkpoint at or
+        # past a random step (10-80 % of the run) exists, then after up to 20 ms more (somewhere
+        # in a step, a snapshot or a checkpoint write)
+        target = rng.uniform(0.1, 0.8) * total_steps
+        while process.poll() is None and newest_checkpoint_step(out) < target:
+            time.sleep(0.005)
+        time.sleep(rng.uniform(0.0, 0.02))
         process.send_signal(signal.SIGKILL)
         process.wait()
         if (out / ra.PARTICLES).exists():
@@ -267,4 +281,4 @@ def test_kill_9_then_resume_is_bitwise_identical(case_file, tmp_path):
             np.testing.assert_array_equal(particles[name], values, err_msg=f"attempt {attempt}: {name}")
         for name, values in reference_probes.items():
             np.testing.assert_array_equal(probes[name], values, err_msg=f"attempt {attempt}: probes {name}")
-    assert interrupted >= 3, f"only {interrupted} of 5 kills hit a running simulation"
+    assert interrupted == 5, f"only {interrupted} of 5 kills hit a running simulation"
