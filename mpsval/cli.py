@@ -31,8 +31,7 @@ def command_vv(args: argparse.Namespace) -> int:
     from mpsval.vv import campaign
 
     if args.data_dir is not None and not args.data_dir.is_dir():
-        print(f"mpsval vv: data directory {args.data_dir} does not exist", file=sys.stderr)
-        return 1
+        raise UsageError(f"data directory {args.data_dir} does not exist")
     campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True))
     return 0
 
@@ -42,9 +41,12 @@ def command_report(args: argparse.Namespace) -> int:
 
     path = args.vv_dir / campaign.ARCHIVE_NAME
     if not path.is_file():
-        print(f"mpsval report: no V&V archive {path} (run `mpsval vv --out {args.vv_dir}` first)", file=sys.stderr)
-        return 1
-    print(f"wrote {report.write_report(path, args.vv_dir)}")
+        raise UsageError(f"no V&V archive {path} (run `mpsval vv --out {args.vv_dir}` first)")
+    try:
+        print(f"wrote {report.write_report(path, args.vv_dir)}")
+    except (OSError, KeyError, ValueError, IndexError) as error:
+        raise Failure(f"{path} is not a readable V&V archive ({type(error).__name__}: {error}); "
+                      f"rebuild it with `mpsval vv --out {args.vv_dir}`") from error
     return 0
 
 
@@ -85,58 +87,78 @@ def _overrides(pairs: list[str]) -> dict:
     return overrides
 
 
+#: run flags that shape the run: a resume continues the run as it was created, so it refuses them
+SHAPING_FLAGS = {"case": "CASE", "method": "--method", "dx": "--dx", "t_end": "--t-end", "option": "--option",
+                 "on_leave": "--on-leave"}
+
+
+def _check_run_flags(args: argparse.Namespace) -> None:
+    if args.resume:
+        if args.out is None:
+            raise UsageError("--resume needs --out RUN_DIR (the run to continue)")
+        given = [flag for name, flag in SHAPING_FLAGS.items() if getattr(args, name)]
+        if given:
+            raise UsageError(f"--resume continues {args.out} as it was created and takes no {', '.join(given)}; "
+                             "to run longer use --extend-t-end T, to change the case start a new run with "
+                             f"mpsval run {args.out / 'case.toml'} --out NEW_DIR")
+    else:
+        if args.extend_t_end is not None:
+            raise UsageError("--extend-t-end continues a finished run: use it with --resume --out RUN_DIR")
+        if args.case is None:
+            raise UsageError("CASE is required (a built-in case, see `mpsval cases`, or a case file); "
+                             "only --resume --out RUN_DIR goes without it")
+
+
 def command_run(args: argparse.Namespace) -> int:
     from mpsval import runner
     from mpsval.cases.schema import CaseFileError
     from mpsval.method.options import OptionError
 
+    _check_run_flags(args)
     out = args.out
     try:
-        if args.resume:
-            if out is None:
-                raise ValueError("--resume needs --out RUN_DIR (the run to continue)")
-            case = None
-        else:
+        case = None
+        if not args.resume:
             case = _load(args.case)
             out = out if out is not None else Path("runs") / case.name
             case = runner.prepare(case, out, args.method, args.dx, args.t_end, _overrides(args.option))
-    except (CaseFileError, OptionError, ValueError, runner.RunError) as error:
-        print(f"mpsval run: {error}", file=sys.stderr)
-        return 2
-    try:
-        outcome = runner.run(case, out, resume=args.resume, checkpoint_every=args.checkpoint_every,
-                             on_leave=args.on_leave, threads=args.threads, argv=sys.argv)
+        outcome = runner.run(case, out, resume=args.resume, extend_t_end=args.extend_t_end,
+                             checkpoint_every=args.checkpoint_every, on_leave=args.on_leave, threads=args.threads,
+                             argv=sys.argv, max_steps=args.max_steps, check_memory=not args.ignore_memory_check)
+    except (CaseFileError, OptionError, ValueError) as error:
+        raise UsageError(str(error)) from error
     except runner.RunError as error:
-        print(f"mpsval run: {error}", file=sys.stderr)
-        return 1
+        raise Failure(str(error), error.exit_code) from error
     print(f"{outcome.run_dir}: {outcome.steps} steps to t = {outcome.time:.6g} s, {outcome.snapshots} snapshots, "
           f"{outcome.seconds:.1f} s wall")
     return 0
 
 
-def command_info(args: argparse.Namespace) -> int:
+def _read_run(action, run_dir: Path, what: str):
+    """action() on a run directory, with the archive's errors as one line (exit 1)."""
     from mpsval.io import run_archive as ra
-    from mpsval.io.run_info import summary
 
     try:
-        print(summary(args.run_dir))
-    except (ra.ArchiveError, OSError, KeyError) as error:
-        print(f"mpsval info: {args.run_dir} is not a readable run archive: {error}", file=sys.stderr)
-        return 1
+        return action()
+    except ra.NotARunError as error:
+        raise UsageError(str(error)) from error
+    except ra.ArchiveError as error:
+        raise Failure(str(error)) from error
+    except (OSError, KeyError, ValueError, IndexError) as error:
+        raise Failure(f"cannot {what} {run_dir}: its archive is unreadable or incomplete ({error})") from error
+
+
+def command_info(args: argparse.Namespace) -> int:
+    from mpsval.io.run_info import summary
+
+    print(_read_run(lambda: summary(args.run_dir), args.run_dir, "summarise"))
     return 0
 
 
 def command_export_vtk(args: argparse.Namespace) -> int:
     from mpsval.io import vtk as vtk_export
 
-    if args.every < 1:
-        print("mpsval export-vtk: --every must be at least 1", file=sys.stderr)
-        return 2
-    try:
-        index = vtk_export.export(args.run_dir, args.every, args.out)
-    except (OSError, KeyError) as error:
-        print(f"mpsval export-vtk: cannot export {args.run_dir}: {error}", file=sys.stderr)
-        return 1
+    index = _read_run(lambda: vtk_export.export(args.run_dir, args.every, args.out), args.run_dir, "export")
     print(f"wrote {index}")
     return 0
 
@@ -144,17 +166,55 @@ def command_export_vtk(args: argparse.Namespace) -> int:
 def command_plot(args: argparse.Namespace) -> int:
     from mpsval.io import plots as run_plots
 
-    try:
-        paths = run_plots.plot_run(args.run_dir, args.snapshot, args.out)
-    except (OSError, KeyError, IndexError) as error:
-        print(f"mpsval plot: cannot plot {args.run_dir}: {error}", file=sys.stderr)
-        return 1
-    for path in paths:
+    for path in _read_run(lambda: run_plots.plot_run(args.run_dir, args.snapshot, args.out), args.run_dir, "plot"):
         print(f"wrote {path}")
     return 0
 
 
+class Failure(Exception):
+    """A command that failed: one line on stderr and its exit code (1 unless given)."""
+
+    def __init__(self, message: str, exit_code: int = 1):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+class UsageError(Failure):
+    """Bad input (usage, case, options, paths): exit 2."""
+
+    def __init__(self, message: str):
+        super().__init__(message, 2)
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is out of range; it must be at least 1")
+    return value
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{value:g} is out of range; it must be a finite number > 0")
+    return value
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one line (argparse prints the usage block first) with exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _add_run_commands(commands) -> None:
+    from mpsval import runner
     from mpsval.cases import ON_LEAVE
     from mpsval.method.options import PRESETS
 
@@ -170,14 +230,22 @@ def _add_run_commands(commands) -> None:
     run.add_argument("--method", choices=sorted(PRESETS),
                      help="method preset (default: the case's); the case's [options] still apply over it, "
                           "and --option over those")
-    run.add_argument("--dx", type=float, help="particle spacing l0 in m (default: the case's)")
-    run.add_argument("--t-end", type=float, help="end time in s (default: the case's)")
+    run.add_argument("--dx", type=positive_float, help="particle spacing l0 in m (default: the case's)")
+    run.add_argument("--t-end", type=positive_float, help="end time in s (default: the case's)")
     run.add_argument("--out", type=Path, help="run directory (default: runs/CASE_NAME)")
-    run.add_argument("--threads", type=int, help="OpenMP threads for the kernels")
-    run.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
+    run.add_argument("--threads", type=positive_int, help="OpenMP threads for the kernels")
+    run.add_argument("--resume", action="store_true",
+                     help="continue the run in --out from its newest checkpoint, exactly as it was created "
+                          "(no CASE, --method, --dx, --t-end, --option or --on-leave)")
+    run.add_argument("--extend-t-end", type=positive_float, metavar="T",
+                     help="with --resume: continue the run to the later end time T (recorded in the archive history)")
+    run.add_argument("--max-steps", type=positive_int, default=runner.MAX_STEPS, metavar="N",
+                     help=f"stop a run whose projected step count exceeds N (default {runner.MAX_STEPS:g})")
+    run.add_argument("--ignore-memory-check", action="store_true",
+                     help="run even when the memory estimate exceeds the available memory")
     run.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                      help="override one method option (repeatable), e.g. --option beta=0.95")
-    run.add_argument("--checkpoint-every", type=int, default=10, metavar="K",
+    run.add_argument("--checkpoint-every", type=positive_int, default=10, metavar="K",
                      help="write a checkpoint every K snapshots (default 10)")
     run.add_argument("--on-leave", choices=ON_LEAVE,
                      help="a fluid particle leaving the domain stops the run or is deactivated and counted "
@@ -193,7 +261,7 @@ def _add_run_commands(commands) -> None:
                               description="One .vtp file per completed snapshot and a .pvd time index "
                                           "(fields p, velocity, n, kind, free_surface) in RUN_DIR/vtk/.")
     vtk.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    vtk.add_argument("--every", type=int, default=1, metavar="K", help="every K-th snapshot (default 1)")
+    vtk.add_argument("--every", type=positive_int, default=1, metavar="K", help="every K-th snapshot (default 1)")
     vtk.add_argument("--out", type=Path, help="output directory (default: RUN_DIR/vtk)")
     vtk.set_defaults(handler=command_export_vtk)
 
@@ -210,7 +278,8 @@ def _add_run_commands(commands) -> None:
 def parser() -> argparse.ArgumentParser:
     from mpsval.vv.campaign import PROFILES
 
-    top = argparse.ArgumentParser(prog="mpsval", description="V&V-grade MPS solver (Gotoh & Khayyer 2008).")
+    top = OneLineParser(prog="mpsval", description="V&V-grade MPS solver (Gotoh & Khayyer 2008).")
+    top.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error")
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_run_commands(commands)
 
@@ -233,8 +302,23 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Runs one command; every error is one line on stderr: exit 2 for bad input, 1 for a
+    failure, 130 / 143 for SIGINT / SIGTERM, and a traceback only with --debug."""
     args = parser().parse_args(argv)
-    return args.handler(args)
+    try:
+        return args.handler(args)
+    except Failure as error:
+        print(f"mpsval {args.command}: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print(f"mpsval {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:
+        if args.debug:
+            raise
+        print(f"mpsval {args.command}: unexpected {type(error).__name__}: {error} (rerun with mpsval --debug "
+              "for the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

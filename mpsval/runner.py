@@ -1,16 +1,23 @@
 """Running a case into a run directory: archive, checkpoints, restart, progress and failures.
 
-Everything that can be refused (options, geometry, an existing archive) is refused before the
-first file is written. A run that fails part-way stops with one line saying what happened, at
-which step and time, and what to try; its archive keeps every completed snapshot.
+Everything that can be refused (options, geometry, memory, a step count beyond reach, an existing
+archive, a run another process writes) is refused before the first file is written. A run that
+fails part-way stops with one line saying what happened, at which step and time, and what to try;
+its archive keeps every completed snapshot. A resume continues the run exactly as it was created
+(its case.toml must be unchanged) and changes nothing readers trust until its first new snapshot.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import datetime
+import hashlib
 import logging
+import shutil
+import signal
 import sys
+import threading
 import time as wallclock
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,9 +30,51 @@ from mpsval.method.step import OutputSchedule, Simulation, SimulationError, reso
 
 LOGGER = logging.getLogger("mpsval")
 
+#: peak resident bytes per particle of a run: benchmarks/solver.py's worker (ru_maxrss minus the
+#: resident size before the case is built, over N), run as
+#: `python benchmarks/solver.py --worker amg 1 3 DX 2` on the Lobovsky dam break, measured 4304
+#: at dx = 2 mm (50.7 k particles) and 4494 at dx = 1 mm (191 k particles); rounded up for the
+#: archive buffers and the probe rows
+BYTES_PER_PARTICLE = 5000
+#: a run refuses to start (or stops) when its projected step count to t_end exceeds this: at the
+#: cost of the smallest runs (about 1 ms per step, the 200-particle tank of the tests) 10^7 steps
+#: take hours, and a dt that small is a setting error (nu, dx) rather than a wish
+MAX_STEPS = 10_000_000
+#: ... or when dt falls below this fraction of the output interval (over 10^6 steps per snapshot)
+DT_FLOOR_PER_OUTPUT_INTERVAL = 1e-6
+#: what to try, for the criterion that limits dt (Simulation.time_step_limits)
+DT_REMEDIES = {"courant": "a larger dx, or look for particles accelerating without bound (a blow-up)",
+               "viscous": "a smaller nu or a larger dx (the viscous limit is viscous_number dx^2 / nu)",
+               "dt_max": "a larger dt_max option"}
+SIGNAL_NAMES = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
+
 
 class RunError(RuntimeError):
-    """A run that stopped; the message is the one line shown to the user."""
+    """A run that stopped; the message is the one line shown to the user (exit 1)."""
+
+    exit_code = 1
+
+
+class RunInputError(RunError):
+    """A run refused for its input (case, options, paths, a run busy elsewhere): exit 2."""
+
+    exit_code = 2
+
+
+class Interrupted(RunError):
+    """SIGINT or SIGTERM: the run stopped with status "interrupted" (exit 128 + signal)."""
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.exit_code = 128 + signum
+
+
+class _Signal(BaseException):
+    """Raised by the handler; a BaseException so that no `except Exception` swallows it."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
 
 
 @dataclass
@@ -56,95 +105,279 @@ def prepare(case: Case, out_dir: Path, method=None, dx=None, t_end=None, options
     """The resolved case of a new run (refusing bad input before anything is written)."""
     opts, dx, t_end = resolve(case, method, dx, t_end, options)
     check_geometry(case, dx)
-    if (out_dir / ra.PARTICLES).exists() or (out_dir / ra.CASE).exists():
-        raise RunError(f"{out_dir} already holds a run; use --resume to continue it or choose another --out")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise RunError(f"--out {out_dir} exists and is not a directory")
+    _refuse_existing(out_dir)
     preset = opts.preset_name() or (method if isinstance(method, str) else case.method)
     return dataclasses.replace(case, dx=dx, t_end=t_end, method=preset, options=opts.to_dict())
 
 
-def run(case: Case, out_dir: Path, *, resume: bool = False, checkpoint_every: int = 10, on_leave: str | None = None,
-        threads: int | None = None, argv: list[str] | None = None) -> RunOutcome:
-    """Runs a resolved case (see prepare) into out_dir, or resumes the run there; ``on_leave``
-    overrides the case's choice."""
+def _refuse_existing(out_dir: Path) -> None:
+    if (out_dir / ra.PARTICLES).exists() or (out_dir / ra.CASE).exists():
+        raise RunInputError(f"{out_dir} already holds a run; use --resume to continue it or choose another --out")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise RunInputError(f"--out {out_dir} exists and is not a directory")
+
+
+def case_sha256(text: bytes) -> str:
+    return hashlib.sha256(text).hexdigest()
+
+
+def available_memory() -> int | None:
+    """MemAvailable of /proc/meminfo in bytes (None where there is none)."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def _check_memory(sim: Simulation) -> None:
+    needed = sim.particles.n * BYTES_PER_PARTICLE
+    available = available_memory()
+    if available is not None and needed > available:
+        raise RunInputError(f"{sim.particles.n} particles at dx = {sim.dx:g} m need about {needed / 1e9:.2g} GB "
+                            f"({BYTES_PER_PARTICLE} bytes per particle, measured) but {available / 1e9:.2g} GB are "
+                            "available; use a larger --dx, or --ignore-memory-check to run anyway")
+
+
+def _check_pace(sim: Simulation, dt: float, t_end: float, max_steps: int) -> None:
+    """Stops a run whose dt has collapsed: below the floor, or too many steps to t_end."""
+    projected = sim.step_index + (t_end - sim.time) / dt
+    floor = DT_FLOOR_PER_OUTPUT_INTERVAL * sim.case.output_interval
+    if projected <= max_steps and dt >= floor:
+        return
+    limits = sim.time_step_limits()
+    criterion = min(limits, key=limits.get)
+    reason = (f"about {projected:.2g} steps to t_end = {t_end:g} s, over the bound of {max_steps:g} (--max-steps)"
+              if projected > max_steps else f"below the floor of {floor:.2g} s ({DT_FLOOR_PER_OUTPUT_INTERVAL:g} "
+              "output intervals)")
+    raise SimulationError(f"dt = {dt:.3g} s, limited by the {criterion} criterion, gives {reason}; "
+                          f"try {DT_REMEDIES[criterion]}", sim.step_index, sim.time)
+
+
+@contextlib.contextmanager
+def _signals_stop_the_run():
+    """SIGINT and SIGTERM raise _Signal in the time loop (the main thread only can handle them)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise _Signal(signum)
+
+    previous = {number: signal.signal(number, handler) for number in SIGNAL_NAMES}
+    try:
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)
+
+
+@dataclass
+class _Resume:
+    """What a resume takes from the run directory."""
+
+    case: Case
+    checkpoint: dict
+    trusted: tuple[int, int]
+    t_end: float
+    history: str
+
+
+def _resumable(out_dir: Path, extend_t_end: float | None) -> _Resume:
+    """The case, checkpoint and trusted counts of a run to resume, or RunError saying why not."""
+    try:
+        text = (out_dir / ra.CASE).read_bytes()
+    except OSError as error:
+        raise RunInputError(f"{out_dir} holds no run to resume ({ra.CASE}: {error.strerror or error}); "
+                            "start it without --resume") from error
+    try:
+        archive = ra.archive_counts(out_dir)
+    except ra.ArchiveError as error:
+        raise RunError(f"cannot resume: {error}; start a new run with mpsval run {out_dir / ra.CASE} "
+                       "--out NEW_DIR") from error
+    if archive["case_sha256"] is not None and archive["case_sha256"] != case_sha256(text):
+        raise RunInputError(f"{out_dir / ra.CASE} changed since the run was created (sha256 "
+                            f"{case_sha256(text)[:12]}, created with {archive['case_sha256'][:12]}); a run keeps its "
+                            f"case: restore the file, or start a new run from it with mpsval run {out_dir / ra.CASE} "
+                            "--out NEW_DIR")
+    case = load_case(out_dir / ra.CASE)
+    try:
+        checkpoint, skipped = ra.newest_checkpoint(out_dir, archive["snapshots"])
+    except ra.ArchiveError as error:
+        raise RunError(f"cannot resume: {error}") from error
+    for reason in skipped:
+        LOGGER.warning("skipped checkpoint %s", reason)
+    t_end = archive["t_end"]
+    if extend_t_end is not None and extend_t_end <= t_end:
+        raise RunInputError(f"--extend-t-end {extend_t_end:g} must be later than the run's t_end = {t_end:g} s")
+    return _Resume(case, checkpoint, (archive["snapshots"], archive["records"]), extend_t_end or t_end,
+                   archive["history"])
+
+
+def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end: float | None = None,
+        checkpoint_every: int = 10, on_leave: str | None = None, threads: int | None = None,
+        argv: list[str] | None = None, max_steps: int = MAX_STEPS, check_memory: bool = True) -> RunOutcome:
+    """Runs a resolved case (see prepare) into out_dir, or resumes the run there (to its t_end,
+    or to ``extend_t_end``); ``on_leave`` overrides the case's choice."""
     out_dir = Path(out_dir)
+    if checkpoint_every < 1:
+        raise RunInputError(f"checkpoint_every = {checkpoint_every} must be at least 1")
     if threads is not None:
         fk.set_threads(threads)
+    if resume and not (out_dir / ra.CASE).is_file():
+        raise RunInputError(f"{out_dir} holds no run to resume (no {ra.CASE}); start it without --resume")
+    created = not resume and not out_dir.exists()
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunError(f"cannot create the run directory {out_dir}: {error.strerror or error}; "
+                       "choose another --out") from error
+    try:
+        lock = ra.RunLock(out_dir)
+    except ra.ArchiveError as error:
+        raise RunInputError(str(error)) from error
+    try:
+        return _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave, argv, max_steps,
+                           check_memory, lock, created)
+    finally:
+        lock.release()
+
+
+def _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave, argv, max_steps, check_memory,
+                lock, created) -> RunOutcome:
     if resume:
-        if not (out_dir / ra.CASE).is_file():
-            raise RunError(f"{out_dir} holds no run to resume (no {ra.CASE}); start it without --resume")
-        case = load_case(out_dir / ra.CASE)
-        checkpoint = ra.newest_checkpoint(out_dir)
+        resumed = _resumable(out_dir, extend_t_end)
+        case, t_end = resumed.case, resumed.t_end
     else:
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            (out_dir / ra.CASE).write_text(case_to_toml(case))
-        except OSError as error:
-            raise RunError(f"cannot create the run directory {out_dir}: {error.strerror or error}; "
-                           "choose another --out") from error
-        checkpoint = None
-    handler = _log_to(out_dir)
+        _refuse_existing(out_dir)  # again: another process may have started it since prepare()
+        t_end = case.t_end
     on_leave = on_leave or case.on_leave
     opts, _, _ = resolve(case, None, None, None, None)
-    sim = Simulation(case, opts, case.dx, on_leave=on_leave)
+    try:
+        sim = Simulation(case, opts, case.dx, on_leave=on_leave)
+        if check_memory:
+            _check_memory(sim)
+        if resume:
+            sim.restore(resumed.checkpoint)
+        _check_pace(sim, sim.time_step(), t_end, max_steps)
+    except (RunError, SimulationError, ValueError) as error:
+        if created:  # refused before anything but the lock was written: leave no trace
+            shutil.rmtree(out_dir, ignore_errors=True)
+        if isinstance(error, ValueError):
+            raise RunInputError(str(error)) from error
+        if isinstance(error, SimulationError):
+            raise RunError(f"refused to start: {error}") from error
+        raise
+    if not resume:
+        text = case_to_toml(case)
+        (out_dir / ra.CASE).write_text(text)
+        sha = case_sha256(text.encode())
+    else:
+        sha = case_sha256((out_dir / ra.CASE).read_bytes())
+    handler = _log_to(out_dir)
+    if lock.stale:
+        LOGGER.warning("took over the stale lock of %s (that process is gone)", lock.stale)
     attributes = {"mpsval_case": case.name, "mpsval_method": case.method, "mpsval_dx": case.dx,
-                  "mpsval_t_end": case.t_end, "mpsval_options": opts.to_dict(), "mpsval_on_leave": on_leave}
+                  "mpsval_t_end": t_end, "mpsval_options": opts.to_dict(), "mpsval_on_leave": on_leave,
+                  ra.CASE_SHA256: sha}
     writer = None
     started = wallclock.perf_counter()
+    status = {**ra.holder(), "heartbeat": _now()}
     try:
-        if checkpoint is not None:
-            sim.restore(checkpoint)
-            schedule = OutputSchedule(case.output_interval, float(checkpoint["next_output"]))
-            writer = ra.RunWriter(out_dir, sim, attributes, resume=checkpoint)
-            LOGGER.info("resumed at step %d, t = %.6g s from its checkpoint", sim.step_index, sim.time)
-            ra.write_run_json(out_dir, "running", {"resumed_at_step": sim.step_index})
-        else:
-            schedule = OutputSchedule(case.output_interval)
-            ra.write_run_json(out_dir, "running", {"argv": argv or sys.argv})
-            writer = ra.RunWriter(out_dir, sim, attributes)
-            writer.snapshot()
-            writer.checkpoint(schedule.next_time)
-            LOGGER.info("started %s with %s, dx = %g m, %d particles (%d fluid)", case.name, case.method, case.dx,
-                        sim.particles.n, sim.n_fluid)
-        _loop(sim, writer, schedule, case.t_end, checkpoint_every)
-        ra.write_run_json(out_dir, "complete", {"steps": sim.step_index, "time": sim.time})
+        with _signals_stop_the_run():
+            if resume:
+                checkpoint = resumed.checkpoint
+                schedule = OutputSchedule(case.output_interval, float(checkpoint["next_output"]))
+                pending = {}
+                if extend_t_end is not None:
+                    pending = {"mpsval_t_end": t_end,
+                               "history": f"{resumed.history}\n{_now()}: t_end extended from {case.t_end:g} s "
+                                          f"to {t_end:g} s by {' '.join(argv or sys.argv)}"}
+                if sim.finished(t_end):
+                    raise RunInputError(f"{out_dir} is complete at t_end = {t_end:g} s; to run it longer: mpsval run "
+                                        f"--resume --out {out_dir} --extend-t-end T")
+                writer = ra.RunWriter(out_dir, sim, attributes, resume=checkpoint, trusted=resumed.trusted,
+                                      pending_attributes=pending)
+                LOGGER.info("resumed at step %d, t = %.6g s from its checkpoint (the archive holds %d complete "
+                            "snapshots)", sim.step_index, sim.time, resumed.trusted[0])
+                ra.write_run_json(out_dir, "running", {**status, "resumed_at_step": sim.step_index, "t_end": t_end})
+            else:
+                schedule = OutputSchedule(case.output_interval)
+                ra.write_run_json(out_dir, "running", {**status, "argv": argv or sys.argv, "case_sha256": sha,
+                                                       "t_end": t_end})
+                writer = ra.RunWriter(out_dir, sim, attributes)
+                sim.update_diagnostics()
+                writer.snapshot(0.0)
+                writer.checkpoint(schedule.next_time)
+                LOGGER.info("started %s with %s, dx = %g m, %d particles (%d fluid)", case.name, case.method,
+                            case.dx, sim.particles.n, sim.n_fluid)
+            _loop(sim, writer, schedule, t_end, checkpoint_every, max_steps, out_dir)
+        ra.write_run_json(out_dir, "complete", {"steps": sim.step_index, "time": sim.time, "heartbeat": _now()})
         LOGGER.info("finished at step %d, t = %.6g s", sim.step_index, sim.time)
-    except SimulationError as error:
-        message = f"run stopped: {error}"
+    except RunInputError:
+        raise
+    except _Signal as stop:
+        name = SIGNAL_NAMES[stop.signum]
+        message = (f"interrupted by {name} at step {sim.step_index}, t = {sim.time:.6g} s; the archive keeps "
+                   f"{writer.trusted_snapshots if writer else 0} complete snapshot(s); continue with mpsval run "
+                   f"--resume --out {out_dir}")
         LOGGER.error(message)
-        _record_failure(out_dir, message)
-        raise RunError(f"{message}. The archive in {out_dir} keeps {writer.snapshots if writer else 0} complete "
-                       "snapshot(s).") from error
+        _record(out_dir, "interrupted", message)
+        raise Interrupted(message, stop.signum) from None
+    except (SimulationError, MemoryError) as error:
+        reason = str(error) if isinstance(error, SimulationError) else (
+            f"out of memory at step {sim.step_index}, t = {sim.time:.6g} s; use a larger --dx")
+        message = f"run stopped: {reason}"
+        LOGGER.error(message)
+        _record(out_dir, "failed", message)
+        raise RunError(f"{message}. The archive in {out_dir} keeps {writer.trusted_snapshots if writer else 0} "
+                       "complete snapshot(s).") from error
     except OSError as error:
         message = (f"cannot write the run archive in {out_dir} at step {sim.step_index}, t = {sim.time:.6g} s: "
                    f"{error.strerror or error}; free disk space or choose another --out, then --resume")
         LOGGER.error(message)
-        _record_failure(out_dir, message)
+        _record(out_dir, "failed", message)
         raise RunError(message) from error
     finally:
         if writer is not None:
-            writer.close()
+            with contextlib.suppress(OSError, RuntimeError):
+                writer.close()
         LOGGER.removeHandler(handler)
         handler.close()
     return RunOutcome(out_dir, sim.step_index, sim.time, writer.snapshots, wallclock.perf_counter() - started)
 
 
-def _record_failure(out_dir: Path, message: str) -> None:
+def _now() -> str:
+    return datetime.datetime.now(datetime.UTC).replace(microsecond=0).isoformat()
+
+
+def _record(out_dir: Path, status: str, message: str) -> None:
+    """The final status; a disk too full for run.json too leaves the archive as the record."""
     with contextlib.suppress(OSError):
-        ra.write_run_json(out_dir, "failed", {"error": message})
+        ra.write_run_json(out_dir, status, {"error": message, "heartbeat": _now()})
 
 
-def _loop(sim: Simulation, writer: ra.RunWriter, schedule: OutputSchedule, t_end: float, checkpoint_every: int) -> None:
+def _loop(sim: Simulation, writer: ra.RunWriter, schedule: OutputSchedule, t_end: float, checkpoint_every: int,
+          max_steps: int, out_dir: Path) -> None:
     bar = _progress_bar(t_end, sim.time)
     previous = [sim.time]
+    wall_start = wallclock.perf_counter()
 
     def record(sim: Simulation, stats, snapshot_due: bool) -> None:
         writer.probe(stats)
         if snapshot_due:
-            writer.snapshot()
+            due_step, due_time = schedule.last_due or (None, None)
+            writer.snapshot(due_time if due_step == sim.step_index else t_end)
             if writer.snapshots % checkpoint_every == 0 or sim.finished(t_end):
                 writer.checkpoint(schedule.next_time)
+            ra.write_run_json(out_dir, "running", {"heartbeat": _now(), "step": sim.step_index, "time": sim.time})
+            # the log is the progress report when stderr is not a terminal (no progress bar)
+            LOGGER.info("snapshot %d at step %d, t = %.6g / %.6g s, dt = %.3g s, %.0f s wall", writer.snapshots - 1,
+                        sim.step_index, sim.time, t_end, stats.dt, wallclock.perf_counter() - wall_start)
+        _check_pace(sim, stats.dt, t_end, max_steps)
         bar.set_postfix_str(f"dt={stats.dt:.2e} s, {sim.particles.n} particles, PPE {stats.ppe_iterations} it",
                             refresh=False)
         bar.update(sim.time - previous[0])

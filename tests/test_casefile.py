@@ -1,5 +1,6 @@
 """Case files: the schema, one-line errors for malformed files, and the resolved case round trip."""
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -70,6 +71,16 @@ MALFORMED = {
     "not TOML": ("name = = box", "is not valid TOML"),
     "duplicate gauge names": (VALID + '[[gauge]]\nname = "bottom"\nposition = [0.2, 0.0]\n', "gauge names must be unique"),
     "negative viscosity": (edit('name = "box"', 'name = "box"\nnu = -1.0'), "nu = -1 is out of range; allowed nu >= 0"),
+    # an asymmetric bow tie: its signed area is not zero, so the area check alone lets it through
+    "self-intersecting polygon": (edit('type = "rectangle"\nx0 = 0.0\nz0 = 0.0\nx1 = 0.2\nz1 = 0.2',
+                                       'type = "polygon"\nvertices = [[0.0, 0.0], [0.2, 0.1], [0.2, 0.0], [0.0, 0.2]]'),
+                                  "fluid[0].vertices cross themselves (edges 0 and 2)"),
+    "wall outside the domain": (edit('name = "box"', 'name = "box"\ndomain = [-0.1, -0.1, 0.5, 0.5]') +
+                                '[[wall]]\ntype = "rectangle"\nx0 = 3.0\nz0 = 0.0\nx1 = 3.1\nz1 = 0.1\n',
+                                "wall[0] reaches outside the domain"),
+    "option of the wrong type": (VALID + '[options]\nbeta = "abc"\n', "options: beta must be a number, got 'abc'"),
+    "absolute path as name": (edit('name = "box"', 'name = "/tmp/abs"'), "name = '/tmp/abs' must be a slug"),
+    "parent directory as name": (edit('name = "box"', 'name = "../x"'), "name = '../x' must be a slug"),
 }
 
 
@@ -119,6 +130,21 @@ def test_refusal_from_a_real_process_has_no_traceback(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "widht" in result.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_byte_order_mark_is_accepted(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + VALID.encode())
+    assert load_case(path).name == "box"
+
+
+def test_fifo_is_refused_without_reading(tmp_path):
+    # catches: reading a FIFO, which blocks for ever without a writer (the timeout fails the test)
+    fifo = tmp_path / "case.toml"
+    os.mkfifo(fifo)
+    result = subprocess.run([sys.executable, "-m", "mpsval.cli", "run", str(fifo), "--out", str(tmp_path / "run")],
+                            capture_output=True, text=True, check=False, timeout=60)
+    assert result.returncode == 2 and "is not a regular file" in result.stderr
 
 
 def test_parse_case_refuses_bad_types_directly():

@@ -44,7 +44,7 @@ def test_report_rebuilds_from_the_archive_alone(vv_run, tmp_path):
 
 
 def test_report_without_archive_fails_clearly(tmp_path, capsys):
-    assert cli.main(["report", str(tmp_path)]) == 1
+    assert cli.main(["report", str(tmp_path)]) == 2  # a path that holds no archive: bad input
     assert "no V&V archive" in capsys.readouterr().err
 
 
@@ -64,5 +64,5 @@ def test_data_dir_defaults(monkeypatch, tmp_path):
 
 
 def test_missing_data_dir_is_refused(tmp_path, capsys):
-    assert cli.main(["vv", "--data-dir", str(tmp_path / "absent"), "--out", str(tmp_path)]) == 1
+    assert cli.main(["vv", "--data-dir", str(tmp_path / "absent"), "--out", str(tmp_path)]) == 2  # bad input
     assert "does not exist" in capsys.readouterr().err

@@ -172,10 +172,10 @@ def test_blow_up_stops_with_one_line_and_keeps_snapshots(case_file, tmp_path, ca
 def test_full_disk_stops_with_one_line_and_keeps_snapshots(case_file, tmp_path, capsys, monkeypatch):
     original = ra.RunWriter.snapshot
 
-    def snapshot(self):
+    def snapshot(self, output_time):
         if self.snapshots == 3:
             raise OSError(28, "No space left on device")
-        original(self)
+        original(self, output_time)
     monkeypatch.setattr(ra.RunWriter, "snapshot", snapshot)
     out = tmp_path / "run"
     assert main(["run", str(case_file), "--out", str(out)]) == 1
@@ -225,7 +225,7 @@ def run_command(case_file, out, *extra):
             "--t-end", "1.0", *extra], env
 
 
-TIME_VARIABLES = ("time", "step", "x", "z", "u", "w", "p", "n", "free_surface")
+TIME_VARIABLES = ("time", "step", "output_time", "x", "z", "u", "w", "p", "n", "free_surface")
 
 
 def read_all(run_dir):
@@ -272,7 +272,8 @@ def test_kill_9_then_resume_is_bitwise_identical(case_file, tmp_path):
                 expected = reference[:count] if name in TIME_VARIABLES else reference
                 np.testing.assert_array_equal(values, expected, err_msg=name)
             resume, env = run_command(case_file, out, "--resume")
-            resume = [part for part in resume if part != str(case_file)]
+            # a resume continues the run as created: no CASE, no --t-end (the archive holds it)
+            resume = [part for part in resume if part not in (str(case_file), "--t-end", "1.0")]
             subprocess.run(resume, env=env, check=True, capture_output=True)
         else:
             subprocess.run(command, env=env, check=True, capture_output=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -56,6 +57,18 @@ POSITIVE = _number(0.0, strict_low=True)
 def _text(name, value):
     if not isinstance(value, str):
         raise CaseFileError(f"{name} must be a string, got {value!r}")
+    return value
+
+
+#: a case name becomes the default run directory runs/NAME: a slug keeps it one path component
+CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+
+
+def _slug(name, value):
+    value = _text(name, value)
+    if not CASE_NAME.fullmatch(value):
+        raise CaseFileError(f"{name} = {value!r} must be a slug of 1 to 64 letters, digits, '.', '_' or '-' "
+                            "starting with a letter or digit (it names the run directory)")
     return value
 
 
@@ -129,7 +142,39 @@ def _shape(name: str, table: dict):
     area = 0.5 * abs(np.dot(xs, np.roll(zs, 1)) - np.dot(zs, np.roll(xs, 1)))
     if area <= 0.0:
         raise CaseFileError(f"{name}.vertices enclose no area")
+    crossing = _self_intersection(points)
+    if crossing is not None:
+        raise CaseFileError(f"{name}.vertices cross themselves (edges {crossing[0]} and {crossing[1]}); "
+                            "list the vertices of a simple polygon in order around it")
     return Polygon(points)
+
+
+def _self_intersection(points) -> tuple[int, int] | None:
+    """The first two non-adjacent edges of the closed polygon that touch or cross, if any."""
+    def orientation(a, b, c):
+        value = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        return (value > 0) - (value < 0)
+
+    def on_segment(a, b, c):  # c collinear with a-b: within its box
+        return min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+
+    def touch(p1, p2, q1, q2):
+        o1, o2, o3, o4 = (orientation(p1, p2, q1), orientation(p1, p2, q2), orientation(q1, q2, p1),
+                          orientation(q1, q2, p2))
+        if o1 != o2 and o3 != o4 and 0 not in (o1, o2, o3, o4):
+            return True
+        return any(o == 0 and on_segment(a, b, c) for o, a, b, c in
+                   ((o1, p1, p2, q1), (o2, p1, p2, q2), (o3, q1, q2, p1), (o4, q1, q2, p2)))
+
+    count = len(points)
+    edges = [(points[k], points[(k + 1) % count]) for k in range(count)]
+    for i in range(count):
+        for j in range(i + 1, count):
+            if j == i + 1 or (i == 0 and j == count - 1):
+                continue  # neighbours share a vertex
+            if touch(*edges[i], *edges[j]):
+                return i, j
+    return None
 
 
 def _gravity(name, value):
@@ -139,7 +184,7 @@ def _gravity(name, value):
 
 
 CASE_SCHEMA = {
-    "name": Field(_name, required=True),
+    "name": Field(_slug, required=True),
     "description": Field(_text, default=""),
     "dx": Field(POSITIVE, required=True),
     "t_end": Field(POSITIVE, required=True),
@@ -186,7 +231,7 @@ def parse_case(data: dict) -> Case:
     gauges = []
     for k, table in enumerate(v["gauge"]):
         g = _fields(f"gauge[{k}]", table, {
-            "name": Field(_name, required=True), "position": Field(_vector(2), required=True),
+            "name": Field(_slug, required=True), "position": Field(_vector(2), required=True),
             "radius_over_l0": Field(_number(0.0, 10.0, strict_low=True), default=2.0),
             "rule": Field(_rule, default=SAMPLING_RULE)})
         gauges.append(Gauge(g["name"], g["position"], g["radius_over_l0"]))
@@ -250,17 +295,23 @@ def check_geometry(case: Case, dx: float) -> None:
         if not (dx0 <= gx <= dx1 and dz0 <= gz <= dz1):
             raise CaseFileError(f"gauge '{g.name}' at ({gx:g}, {gz:g}) lies outside the domain "
                                 f"[{dx0:g}, {dx1:g}] x [{dz0:g}, {dz1:g}] m")
-    for k, shape in enumerate(case.fluid):
-        bx0, bz0, bx1, bz1 = shape.bounds()
-        if bx0 < dx0 or bz0 < dz0 or bx1 > dx1 or bz1 > dz1:
-            raise CaseFileError(f"fluid[{k}] reaches outside the domain [{dx0:g}, {dx1:g}] x [{dz0:g}, {dz1:g}] m")
+    for label, shapes in (("fluid", case.fluid), ("wall", case.walls)):
+        for k, shape in enumerate(shapes):
+            bx0, bz0, bx1, bz1 = shape.bounds()
+            if bx0 < dx0 or bz0 < dz0 or bx1 > dx1 or bz1 > dz1:
+                raise CaseFileError(f"{label}[{k}] reaches outside the domain [{dx0:g}, {dx1:g}] x "
+                                    f"[{dz0:g}, {dz1:g}] m")
 
 
 def load_case(path: str | Path) -> Case:
     """Reads and checks a TOML case file."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        # a FIFO or device would block or stream for ever
+        raise CaseFileError(f"case file {path} is not a regular file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: editors on Windows start UTF-8 files with a byte-order mark
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
         raise CaseFileError(f"case file {path} does not exist") from None
     except tomllib.TOMLDecodeError as error:

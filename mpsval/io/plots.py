@@ -34,8 +34,6 @@ def plot_probes(run_dir: Path, out: Path) -> Path:
 def plot_snapshot(run_dir: Path, out: Path, index: int) -> Path:
     with ra.open_particles(run_dir) as ds:
         count = ds.sizes["time"]
-        if not -count <= index < count:
-            raise IndexError(f"snapshot {index} does not exist; the run has {count} complete snapshots")
         snap = ds.isel(time=index)
         shown = ds["kind"].values != KIND_DUMMY
         vertical = "z"
@@ -55,7 +53,14 @@ def plot_snapshot(run_dir: Path, out: Path, index: int) -> Path:
 
 def plot_run(run_dir: Path, snapshots: list[int] | None = None, out: Path | None = None) -> list[Path]:
     """probes.png and one PNG per requested snapshot (default: the last) in out (default RUN_DIR/plots)."""
-    run_dir = Path(run_dir)
+    run_dir = ra.require_run(run_dir)
+    snapshots = snapshots or [-1]
+    with ra.open_particles(run_dir) as ds:
+        count = ds.sizes["time"]
+    # every request is checked before anything is written
+    for index in snapshots:
+        if not -count <= index < count:
+            raise IndexError(f"snapshot {index} does not exist; the run has {count} complete snapshots")
     out = Path(out) if out is not None else run_dir / "plots"
     out.mkdir(parents=True, exist_ok=True)
-    return [plot_probes(run_dir, out)] + [plot_snapshot(run_dir, out, k) for k in (snapshots or [-1])]
+    return [plot_probes(run_dir, out)] + [plot_snapshot(run_dir, out, k) for k in snapshots]

@@ -3,18 +3,40 @@ completed snapshot.
 
 - ``particles.nc``: CF trajectory, dims time (unlimited) x particle, float32 snapshots (zlib 1 +
   shuffle, chunks (1, N)); ``mpsval_last_complete_snapshot`` is updated before every sync() and
-  readers trust only that many records.
+  readers trust only that many records. ``output_time`` is the output time each snapshot was due
+  for (a snapshot falls at the first step at or after it).
 - ``probes.nc``: CF timeSeries, dims time (unlimited) x station, every step; rows are buffered and
   written with each snapshot; ``mpsval_complete_records`` plays the same role.
 - ``checkpoints/``: float64 full state (npz) written to a temporary file, fsync'd, renamed.
-- ``case.toml`` (the resolved case), ``run.json`` (argv, versions, git commit, status), ``mpsval.log``.
+- ``case.toml`` (the resolved case; its sha256 is the archives' ``mpsval_case_sha256``),
+  ``run.json`` (argv, versions, git commit, status with PID, host and heartbeat), ``mpsval.log``.
+- ``run.lock``: flock'd by the one process writing the run, holding its PID and host;
+  ``snapshot.lock``: held exclusively while a snapshot is written and shared by mpsval's readers.
+
+What readers trust (:func:`trusted_digest` hashes exactly this): case.toml, the attributes of both
+files and of their groups, the static variables, the first ``mpsval_last_complete_snapshot``
+records of particles.nc and the first ``mpsval_complete_records`` records of probes.nc.
+
+A resumed run (from a checkpoint that may be older than the archive) recomputes the snapshots
+the archive already holds without writing them, so nothing readers trust changes until it
+completes its first new snapshot.
+
+Live runs: HDF5 locks a file open for writing and makes every other opener fail. mpsval sets
+``HDF5_USE_FILE_LOCKING=FALSE`` for its own processes (see mpsval/__init__.py), so a writer does
+not lock and readers (mpsval info, plot, export-vtk, xarray) open a live run; the writer stays the
+only one through run.lock, and mpsval's readers wait on snapshot.lock for a snapshot being written.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import io
 import json
 import os
+import socket
+import time as wallclock
 from pathlib import Path
 
 import netCDF4
@@ -27,12 +49,16 @@ from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 
 PARTICLES, PROBES, CASE, RUN, LOG, CHECKPOINTS = ("particles.nc", "probes.nc", "case.toml", "run.json",
                                                  "mpsval.log", "checkpoints")
+LOCK, SNAPSHOT_LOCK = "run.lock", "snapshot.lock"
 LAST_COMPLETE = "mpsval_last_complete_snapshot"
 COMPLETE_RECORDS = "mpsval_complete_records"
+CASE_SHA256 = "mpsval_case_sha256"
 STATISTICS = "step_statistics"
 TIME_UNITS = "seconds since 1970-01-01 00:00:00"
 TIME_COMMENT = "simulated time since the start of the run; the epoch is nominal"
 KEEP_CHECKPOINTS = 2
+#: what a checkpoint must hold to be resumed from (besides the Simulation state)
+CHECKPOINT_COUNTS = ("snapshots", "records", "next_output")
 
 
 class ArchiveError(RuntimeError):
@@ -68,28 +94,44 @@ def axis_names(dim: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 
 class RunWriter:
-    """Writes one run directory as the simulation proceeds."""
+    """Writes one run directory as the simulation proceeds.
 
-    def __init__(self, run_dir: Path, sim, attributes: dict, resume: dict | None = None):
+    On resume the archive keeps the counts it already trusts (``trusted``: complete snapshots and
+    records); the snapshots and probe rows the resumed run recomputes below them are not written
+    again, and ``pending_attributes`` (e.g. an extended t_end) are set with the first new snapshot.
+    """
+
+    def __init__(self, run_dir: Path, sim, attributes: dict, resume: dict | None = None,
+                 trusted: tuple[int, int] | None = None, pending_attributes: dict | None = None):
         self.run_dir = Path(run_dir)
         self.sim = sim
         self.probe_rows: list[tuple] = []
+        self.particles = self.probes = None
+        self.pending_attributes = dict(pending_attributes or {})
         if resume is None:
-            self.snapshots = 0
-            self.records = 0
+            self.snapshots = self.records = 0
+            self.trusted_snapshots = self.trusted_records = 0
             self._create(attributes)
         else:
             self.snapshots = int(resume["snapshots"])
             self.records = int(resume["records"])
+            self.trusted_snapshots, self.trusted_records = trusted
+
+    def _open(self) -> None:
+        """Opens the archive for appending: only when the first new snapshot is written, so
+        that a resume that fails before leaves the files as they were."""
+        if self.particles is None:
             self.particles = netCDF4.Dataset(self.run_dir / PARTICLES, "a")
             self.probes = netCDF4.Dataset(self.run_dir / PROBES, "a")
-            self._mark_complete()
+            for dataset in (self.particles, self.probes):
+                dataset.setncatts(self.pending_attributes)
 
     def _create(self, attributes: dict) -> None:
         sim = self.sim
         part = sim.particles
         n, dim = part.n, part.dim
         (self.run_dir / CHECKPOINTS).mkdir(parents=True, exist_ok=True)
+        (self.run_dir / SNAPSHOT_LOCK).touch()
         ds = self.particles = netCDF4.Dataset(self.run_dir / PARTICLES, "w", format="NETCDF4")
         ds.setncatts({**global_attributes(f"mpsval run: {sim.case.name}",
                                           f"MPS particle snapshots of case {sim.case.name}: {sim.case.description}",
@@ -107,9 +149,12 @@ class RunWriter:
         kind[:] = part.kind
         step = ds.createVariable("step", "i8", ("time",))
         step.setncatts({"long_name": "time step number"})
+        due = ds.createVariable("output_time", "f8", ("time",))
+        due.setncatts({"long_name": "output time the snapshot was due for (it falls at the first step at or after it)",
+                       "units": "s"})
         chunks = (1, n)
         names, velocities = axis_names(dim)
-        coordinates = " ".join(("time", "step") + names)
+        coordinates = " ".join(("time", "step", "output_time") + names)
         for name in names:
             _compressed(ds, name, "f4", ("time", "particle"), chunks, long_name=f"{name} position of the particle",
                         units="m")
@@ -165,12 +210,27 @@ class RunWriter:
             if units:
                 var.units = units
 
-    def snapshot(self) -> None:
-        """Writes the current state as the next snapshot, flushes the probes and syncs."""
-        sim, part, k = self.sim, self.sim.particles, self.snapshots
-        ds = self.particles
+    def snapshot(self, output_time: float) -> None:
+        """Writes the current state as the next snapshot, flushes the probes and syncs; a
+        snapshot the archive already holds (a resumed run catching up) is not written again."""
+        k = self.snapshots
+        self.snapshots = k + 1
+        if k < self.trusted_snapshots:
+            # every probe row up to this snapshot was committed with it (probes before particles)
+            self.records += len(self.probe_rows)
+            self.probe_rows = []
+            return
+        with snapshot_lock(self.run_dir, exclusive=True):
+            self._open()
+            self._write_snapshot(k, output_time)
+            self._flush_probes()
+            self._mark_complete()
+
+    def _write_snapshot(self, k: int, output_time: float) -> None:
+        sim, part, ds = self.sim, self.sim.particles, self.particles
         ds["time"][k] = sim.time
         ds["step"][k] = sim.step_index
+        ds["output_time"][k] = output_time
         names, velocities = axis_names(part.dim)
         for axis, name in enumerate(names):
             ds[name][k, :] = part.pos[:, axis].astype(np.float32)
@@ -179,9 +239,6 @@ class RunWriter:
         ds["p"][k, :] = part.p.astype(np.float32)
         ds["n"][k, :] = sim.number_density.astype(np.float32)
         ds["free_surface"][k, :] = sim.free_surface.astype(np.int8)
-        self.snapshots = k + 1
-        self._flush_probes()
-        self._mark_complete()
 
     def probe(self, stats) -> None:
         mean, nearest = self.sim.sample_probes()
@@ -189,10 +246,14 @@ class RunWriter:
                                 stats.n_free_surface, int(self.sim.inactive.sum()), mean, nearest))
 
     def _flush_probes(self) -> None:
-        if not self.probe_rows:
+        # rows below the trusted count were written by the run this one resumes
+        already = min(len(self.probe_rows), max(0, self.trusted_records - self.records))
+        rows = self.probe_rows[already:]
+        first = self.records + already
+        last = first + len(rows)
+        self.records, self.probe_rows = last, []
+        if not rows:
             return
-        rows = self.probe_rows
-        first, last = self.records, self.records + len(rows)
         pr = self.probes
         stats = pr[STATISTICS]
         for index, name in enumerate(("time", "step", "dt", "ppe_iterations", "ppe_residual", "n_free_surface",
@@ -201,14 +262,15 @@ class RunWriter:
         if pr.dimensions["station"].size:
             pr["pressure"][first:last, :] = np.array([row[7] for row in rows])
             pr["pressure_nearest_wall"][first:last, :] = np.array([row[8] for row in rows])
-        self.records = last
-        self.probe_rows = []
 
     def _mark_complete(self) -> None:
-        self.particles.setncattr(LAST_COMPLETE, self.snapshots)
+        # probes first: a crash between the two leaves probe rows ahead of the snapshots, which
+        # a resume recomputes identically, never snapshots without their rows
         self.probes.setncattr(COMPLETE_RECORDS, self.records)
-        self.particles.sync()
         self.probes.sync()
+        self.particles.setncattr(LAST_COMPLETE, self.snapshots)
+        self.particles.sync()
+        self.trusted_snapshots, self.trusted_records = self.snapshots, self.records
 
     def checkpoint(self, schedule_next_time: float) -> Path:
         """Full float64 state after the last snapshot; the two newest are kept."""
@@ -223,40 +285,213 @@ class RunWriter:
 
     def close(self) -> None:
         for dataset in (self.particles, self.probes):
-            if dataset.isopen():
+            if dataset is not None and dataset.isopen():
                 dataset.close()
 
 
-def newest_checkpoint(run_dir: Path) -> dict:
-    """The newest readable checkpoint of a run (as a dict of arrays and counts)."""
+def newest_checkpoint(run_dir: Path, at_most_snapshots: int | None = None) -> tuple[dict, list[str]]:
+    """The newest readable checkpoint of a run (a dict of arrays and counts) that the archive
+    covers (no more than ``at_most_snapshots`` snapshots), and the ones skipped with why."""
     paths = sorted((Path(run_dir) / CHECKPOINTS).glob("state_*.npz"), reverse=True)
+    skipped = []
     for path in paths:
         try:
             with np.load(path) as data:
-                return {key: data[key] for key in data.files}
-        except (OSError, ValueError, EOFError):
+                checkpoint = {key: data[key] for key in data.files}
+        except Exception as error:  # a truncated zip fails in zipfile, zlib, numpy or pickle, all unusable
+            skipped.append(f"{path.name}: unreadable ({type(error).__name__})")
             continue
-    raise ArchiveError(f"{run_dir} holds no readable checkpoint to resume from")
+        missing = [key for key in CHECKPOINT_COUNTS if key not in checkpoint]
+        if missing:
+            skipped.append(f"{path.name}: lacks {', '.join(missing)}")
+        elif at_most_snapshots is not None and int(checkpoint["snapshots"]) > at_most_snapshots:
+            skipped.append(f"{path.name}: ahead of the archive's {at_most_snapshots} complete snapshots")
+        else:
+            return checkpoint, skipped
+    raise ArchiveError(f"{run_dir} holds no usable checkpoint to resume from"
+                       + (f" ({'; '.join(skipped)})" if skipped else " (checkpoints/ is empty)"))
+
+
+def read_run_json(run_dir: Path) -> dict:
+    """run.json, or ArchiveError when it is missing or not valid JSON."""
+    path = Path(run_dir) / RUN
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ArchiveError(f"{path} is unreadable ({error})") from error
+    if not isinstance(record, dict):
+        raise ArchiveError(f"{path} is not a JSON object")
+    return record
 
 
 def write_run_json(run_dir: Path, status: str, extra: dict | None = None) -> None:
-    path = Path(run_dir) / RUN
-    record = json.loads(path.read_text()) if path.exists() else {"provenance": provenance(), "attempts": []}
+    """Sets the status (and more fields) of run.json; a missing or corrupt one is started again."""
+    try:
+        record = read_run_json(run_dir)
+    except ArchiveError as error:
+        exists = (Path(run_dir) / RUN).exists()
+        record = {"provenance": provenance(), **({"replaced": str(error)} if exists else {})}
     record["status"] = status
     record.update(extra or {})
-    _write_atomically(path, (json.dumps(record, indent=2, sort_keys=True) + "\n").encode())
+    _write_atomically(Path(run_dir) / RUN, (json.dumps(record, indent=2, sort_keys=True) + "\n").encode())
 
 
-def open_particles(run_dir: Path) -> xr.Dataset:
-    """particles.nc with only its completed snapshots."""
-    ds = xr.open_dataset(Path(run_dir) / PARTICLES, engine="netcdf4", decode_times=False)
-    return ds.isel(time=slice(0, int(ds.attrs[LAST_COMPLETE])))
+def holder() -> dict:
+    """What run.json and run.lock record of the writing process."""
+    return {"pid": os.getpid(), "host": socket.gethostname()}
 
 
-def open_probes(run_dir: Path) -> xr.Dataset:
+class RunLock:
+    """One writer per run directory: an exclusive flock on run.lock, which names its holder.
+
+    The kernel drops a flock when its process dies, so a lock file still naming a process that
+    holds no lock is stale and taken over (``stale`` says whose it was)."""
+
+    #: a reader's liveness probe (writer_alive) holds the lock shared for microseconds; a writer
+    #: retries for this long before it calls the run busy
+    RETRY_SECONDS = 1.0
+
+    def __init__(self, run_dir: Path):
+        path = Path(run_dir) / LOCK
+        try:
+            self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as error:
+            raise ArchiveError(f"cannot lock {run_dir} for writing: {error.strerror or error}") from error
+        deadline = wallclock.monotonic() + self.RETRY_SECONDS
+        while True:
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if wallclock.monotonic() < deadline:
+                    wallclock.sleep(0.05)
+                    continue
+                owner = os.pread(self.fd, 256, 0).decode(errors="replace").strip() or "another process"
+                os.close(self.fd)
+                raise RunBusyError(f"{run_dir} is being written by {owner}; wait for it to finish or stop it, "
+                                   "then --resume") from None
+        self.stale = os.pread(self.fd, 256, 0).decode(errors="replace").strip() or None
+        os.ftruncate(self.fd, 0)
+        me = holder()
+        os.pwrite(self.fd, f"pid {me['pid']} on host {me['host']}\n".encode(), 0)
+
+    def release(self) -> None:
+        os.ftruncate(self.fd, 0)
+        os.close(self.fd)
+
+
+class RunBusyError(ArchiveError):
+    """Another process writes the run directory."""
+
+
+def writer_alive(run_dir: Path) -> bool:
+    """Whether a process holds the run's writer lock now."""
+    try:
+        fd = os.open(Path(run_dir) / LOCK, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return False
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def snapshot_lock(run_dir: Path, exclusive: bool):
+    """Held exclusively while a snapshot is written and shared while mpsval reads, so that a
+    reader of a live run never sees a snapshot half written (a run without the file, or a
+    read-only one, is read without it)."""
+    try:
+        fd = os.open(Path(run_dir) / SNAPSHOT_LOCK, (os.O_RDWR | os.O_CREAT) if exclusive else os.O_RDONLY)
+    except OSError:
+        if exclusive:
+            raise
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)
+
+
+class NotARunError(ArchiveError):
+    """A path that is no run directory (bad input rather than a damaged run)."""
+
+
+def require_run(run_dir: Path) -> Path:
+    """The run directory, or NotARunError when it holds no run archive."""
+    run_dir = Path(run_dir)
+    if not (run_dir / PARTICLES).is_file():
+        what = "does not exist" if not run_dir.exists() else f"holds no {PARTICLES}"
+        raise NotARunError(f"{run_dir} is not a run directory: it {what}")
+    return run_dir
+
+
+def archive_counts(run_dir: Path) -> dict:
+    """The trusted counts and the run attributes a resume needs, read from the archive."""
+    with snapshot_lock(run_dir, exclusive=False):
+        try:
+            with netCDF4.Dataset(Path(run_dir) / PARTICLES) as ds, netCDF4.Dataset(Path(run_dir) / PROBES) as pr:
+                attrs = ds.__dict__
+                return {"snapshots": int(attrs[LAST_COMPLETE]), "records": int(pr.getncattr(COMPLETE_RECORDS)),
+                        "t_end": float(attrs["mpsval_t_end"]), "case_sha256": attrs.get(CASE_SHA256),
+                        "history": attrs.get("history", "")}
+        except (OSError, KeyError, ValueError) as error:
+            raise ArchiveError(f"the archive in {run_dir} is unreadable ({error})") from error
+
+
+def _hash_group(digest, group, count: int) -> None:
+    for name in sorted(group.ncattrs()):
+        digest.update(f"attr {name}={group.getncattr(name)!r}\n".encode())
+    for name in sorted(group.variables):
+        variable = group.variables[name]
+        variable.set_auto_maskandscale(False)
+        values = variable[:count] if variable.dimensions[:1] == ("time",) else variable[:]
+        digest.update(f"var {name} {variable.dtype} {variable.dimensions} {variable.__dict__!r}\n".encode())
+        values = np.asarray(values)
+        digest.update(repr(values.tolist()).encode() if values.dtype == object else values.tobytes())
+    for name in sorted(group.groups):
+        _hash_group(digest, group.groups[name], count)
+
+
+def trusted_digest(run_dir: Path) -> str:
+    """sha256 of what readers trust in a run directory (see the module docstring)."""
+    run_dir = Path(run_dir)
+    digest = hashlib.sha256((run_dir / CASE).read_bytes())
+    with snapshot_lock(run_dir, exclusive=False):
+        for name, count in ((PARTICLES, LAST_COMPLETE), (PROBES, COMPLETE_RECORDS)):
+            with netCDF4.Dataset(run_dir / name) as ds:
+                digest.update(name.encode())
+                _hash_group(digest, ds, int(ds.getncattr(count)))
+    return digest.hexdigest()
+
+
+@contextlib.contextmanager
+def open_particles(run_dir: Path):
+    """particles.nc with only its completed snapshots, time in float seconds (also of a live run:
+    the writer waits while this is open)."""
+    with snapshot_lock(run_dir, exclusive=False), \
+            xr.open_dataset(Path(run_dir) / PARTICLES, engine="netcdf4", decode_times=False) as ds:
+        yield ds.isel(time=slice(0, int(ds.attrs[LAST_COMPLETE])))
+
+
+@contextlib.contextmanager
+def open_probes(run_dir: Path):
     """probes.nc with only its completed records, the per-step statistics merged in."""
     path = Path(run_dir) / PROBES
-    with xr.open_dataset(path, engine="netcdf4", decode_times=False) as ds, \
+    with snapshot_lock(run_dir, exclusive=False), \
+            xr.open_dataset(path, engine="netcdf4", decode_times=False) as ds, \
             xr.open_dataset(path, engine="netcdf4", decode_times=False, group=STATISTICS) as stats:
         merged = xr.merge([ds, stats.drop_vars("time", errors="ignore")], combine_attrs="override").load()
-    return merged.isel(time=slice(0, int(merged.attrs[COMPLETE_RECORDS])))
+    yield merged.isel(time=slice(0, int(merged.attrs[COMPLETE_RECORDS])))
+
+
+def open_run(run_dir: Path) -> tuple[xr.Dataset, xr.Dataset]:
+    """The complete snapshots and probe records of a run, loaded into memory, with time as float
+    seconds (xarray alone decodes the CF time as dates in 1970): ``particles, probes = open_run(d)``."""
+    with open_particles(run_dir) as particles, open_probes(run_dir) as probes:
+        return particles.load(), probes

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -10,11 +9,25 @@ import numpy as np
 from mpsval.io import run_archive as ra
 
 
+def status_line(run_dir: Path, record: dict) -> str:
+    """The run's status, "interrupted" for a run recorded as running whose writer is gone."""
+    status = record.get("status", "unknown")
+    who = f"pid {record.get('pid')} on host {record.get('host')}, last heartbeat {record.get('heartbeat')}"
+    if status != "running":
+        return status
+    if ra.writer_alive(run_dir):
+        return f"running ({who})"
+    return f"interrupted (the writer, {who}, is gone; continue with mpsval run --resume --out {run_dir})"
+
+
 def summary(run_dir: Path) -> str:
-    run_dir = Path(run_dir)
-    record = json.loads((run_dir / ra.RUN).read_text())
-    lines = [f"run directory   {run_dir}", f"status          {record.get('status', 'unknown')}"]
-    if "error" in record and record.get("status") == "failed":
+    run_dir = ra.require_run(run_dir)
+    try:
+        record = ra.read_run_json(run_dir)
+    except ra.ArchiveError as error:
+        record = {"status": f"unknown ({error})"}
+    lines = [f"run directory   {run_dir}", f"status          {status_line(run_dir, record)}"]
+    if "error" in record and record.get("status") in ("failed", "interrupted"):
         lines.append(f"error           {record['error']}")
     prov = record.get("provenance", {})
     lines += [f"mpsval          {prov.get('mpsval_version')} (git {prov.get('git_commit')})",
@@ -41,4 +54,5 @@ def summary(run_dir: Path) -> str:
                 series = pr["pressure"].values[:, k]
                 peak = int(np.argmax(series))
                 lines.append(f"gauge {name:<10} max {series[peak]:.1f} Pa at t = {float(pr['time'][peak]):.4f} s")
+    lines.append(f"trusted sha256  {ra.trusted_digest(run_dir)} (case.toml, attributes, complete snapshots and records)")
     return "\n".join(lines)

@@ -147,8 +147,9 @@ class MethodOptions:
         }
         for name, (low, high) in ranges.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or not low <= value <= high:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise OptionError(f"{name} must be a number, got {value!r}")
+            if not math.isfinite(value) or not low <= value <= high:
                 raise OptionError(f"{name} = {value!r} is out of range; allowed {low} <= {name} <= {high}")
         if not isinstance(self.ppe_max_iterations, int) or isinstance(self.ppe_max_iterations, bool) \
                 or not 1 <= self.ppe_max_iterations <= 10**6:

@@ -98,18 +98,30 @@ class Simulation:
         self.free_fall_speed = float(np.sqrt(2.0 * np.linalg.norm(self.gravity) * fluid_height))
 
     # --- time step -------------------------------------------------------------------------
-    def time_step(self) -> float:
-        """dt from the Courant condition (on the larger of the fastest fluid particle and the
-        free-fall speed), the viscous limit and dt_max."""
+    def time_step_limits(self) -> dict[str, float]:
+        """Each limit on dt: the Courant condition (on the larger of the fastest fluid particle and
+        the free-fall speed), the viscous limit and dt_max."""
         o = self.options
         speed = np.sqrt((self.particles.vel[: self.n_fluid] ** 2).sum(axis=1)).max(initial=0.0)
         speed = max(speed, self.free_fall_speed)
-        dt = o.dt_max
+        limits = {"dt_max": o.dt_max}
         if speed > 0.0:
-            dt = min(dt, o.courant * self.dx / speed)
+            limits["courant"] = o.courant * self.dx / speed
         if self.case.nu > 0.0:
-            dt = min(dt, o.viscous_number * self.dx**2 / self.case.nu)
-        return dt
+            limits["viscous"] = o.viscous_number * self.dx**2 / self.case.nu
+        return limits
+
+    def time_step(self) -> float:
+        return min(self.time_step_limits().values())
+
+    def update_diagnostics(self) -> None:
+        """Number density and free-surface flags of the current positions (a step leaves those of
+        its prediction): what the initial snapshot shows instead of zeros. A fresh neighbour
+        cache keeps the run's own lists, and so the run, as they were."""
+        lists, _ = self.cache.fresh().get(self.particles.pos)
+        self.number_density = fk.number_density(self.particles.pos, lists.near, self.re_n)
+        role = fk.ppe_roles(self.particles.kind, self.number_density, self.n0_n, self.options.beta)
+        self.free_surface = role == ROLE_DIRICHLET
 
     def viscous_term(self, pos, vel, nbrs) -> np.ndarray:
         if self.options.viscosity == "sbv":
@@ -302,11 +314,14 @@ class OutputSchedule:
     def __init__(self, interval: float, next_time: float | None = None):
         self.interval = fk.positive("output_interval", interval)
         self.next_time = interval if next_time is None else next_time
+        #: (step, output time) of the last snapshot found due: the time it was due for
+        self.last_due: tuple[int, float] | None = None
 
     def due(self, sim: Simulation) -> bool:
         time = sim.time
         if time < self.next_time * (1.0 - 1e-9):
             return False
+        self.last_due = (sim.step_index, self.next_time)
         while self.next_time <= time * (1.0 + 1e-9):
             self.next_time += self.interval
         return True
