@@ -1,0 +1,143 @@
+"""Every error path of the command line: one line on stderr, exit 2 for bad input and 1 for a
+failure, no traceback, and nothing written where nothing should be."""
+
+import subprocess
+import sys
+
+import pytest
+from test_run_archive import SMALL_CASE
+
+from mpsval import runner
+from mpsval.cli import main
+from mpsval.io import run_archive as ra
+
+# the archive tests' tank, shorter: 332 particles, 50 steps of 1 ms
+CASE = SMALL_CASE.replace("t_end = 0.3", "t_end = 0.05")
+
+
+@pytest.fixture(scope="module")
+def case_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("case") / "tank.toml"
+    path.write_text(CASE)
+    return path
+
+
+@pytest.fixture(scope="module")
+def finished(case_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "done"
+    assert main(["run", str(case_file), "--out", str(out)]) == 0
+    return out
+
+
+def one_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    return err[0]
+
+
+BAD_INPUT = {
+    "run without CASE": (["run", "--out", "{tmp}/x"], "CASE is required"),
+    "zero threads": (["run", "{case}", "--threads", "0", "--out", "{tmp}/x"], "--threads: 0 is out of range"),
+    "zero checkpoint interval": (["run", "{case}", "--checkpoint-every", "0", "--out", "{tmp}/x"],
+                                 "--checkpoint-every: 0 is out of range"),
+    "negative checkpoint interval": (["run", "{case}", "--checkpoint-every", "-1", "--out", "{tmp}/x"],
+                                     "--checkpoint-every: -1 is out of range"),
+    "resume with --dx": (["run", "--resume", "--out", "{run}", "--dx", "0.01"], "takes no --dx"),
+    "resume with a CASE": (["run", "{case}", "--resume", "--out", "{run}"], "takes no CASE"),
+    "resume with --t-end and --option": (["run", "--resume", "--out", "{run}", "--t-end", "1", "--option", "beta=0.9"],
+                                         "takes no --t-end, --option"),
+    "extend without resume": (["run", "{case}", "--extend-t-end", "1", "--out", "{tmp}/x"],
+                              "--extend-t-end continues a finished run"),
+    "resume of a complete run": (["run", "--resume", "--out", "{run}"], "is complete at t_end = 0.05 s"),
+    "extension that is no later": (["run", "--resume", "--out", "{run}", "--extend-t-end", "0.04"],
+                                   "must be later than the run's t_end"),
+    "export-vtk of a missing directory": (["export-vtk", "{tmp}/x"], "is not a run directory: it does not exist"),
+    "plot of a directory that is no run": (["plot", "{tmp}"], "holds no particles.nc"),
+    "info of a missing directory": (["info", "{tmp}/x"], "is not a run directory"),
+    "unknown subcommand": (["frobnicate"], "invalid choice"),
+}
+
+
+@pytest.mark.parametrize("label", sorted(BAD_INPUT))
+def test_bad_input_exits_2_in_one_line_and_writes_nothing(label, case_file, finished, tmp_path, capsys):
+    argv, message = BAD_INPUT[label]
+    argv = [a.format(tmp=tmp_path, case=case_file, run=finished) for a in argv]
+    digest = ra.trusted_digest(finished)
+    listing = sorted(p.name for p in tmp_path.iterdir())
+    try:
+        status = main(argv)
+    except SystemExit as exit:  # argparse's own exit
+        status = exit.code
+    assert status == 2
+    assert message in one_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == listing and ra.trusted_digest(finished) == digest
+
+
+def test_edited_case_is_refused_on_resume_with_how_to_start_anew(case_file, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.03"]) == 0
+    archive = (out / ra.PARTICLES).read_bytes(), (out / ra.PROBES).read_bytes()
+    case = out / ra.CASE
+    case.write_text(case.read_text().replace("courant = 0.2", "courant = 0.1"))
+    assert main(["run", "--resume", "--out", str(out), "--extend-t-end", "0.05"]) == 2
+    line = one_line(capsys)
+    assert "case.toml changed since the run was created" in line and f"mpsval run {case} --out NEW_DIR" in line
+    case.write_text("name = = broken")  # malformed: refused the same way, not as a TOML traceback
+    assert main(["run", "--resume", "--out", str(out), "--extend-t-end", "0.05"]) == 2
+    assert "changed since the run was created" in one_line(capsys)
+    assert ((out / ra.PARTICLES).read_bytes(), (out / ra.PROBES).read_bytes()) == archive
+
+
+def test_extending_t_end_is_recorded_in_the_history(case_file, tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.03"]) == 0
+    assert main(["run", "--resume", "--out", str(out), "--extend-t-end", "0.05"]) == 0
+    particles, _ = ra.open_run(out)
+    assert particles.attrs["mpsval_t_end"] == 0.05 and "t_end extended from 0.03 s to 0.05 s" in particles.attrs["history"]
+    assert particles.sizes["time"] == 6 and abs(float(particles["time"][-1]) - 0.05) < 0.5e-3  # dt = 1e-3 s
+
+
+def test_memory_estimate_refuses_before_writing(case_file, tmp_path, capsys, monkeypatch):
+    # a machine with 1 MB available: 332 particles x 5000 bytes = 1.7 MB must be refused
+    monkeypatch.setattr(runner, "available_memory", lambda: 1_000_000)
+    out = tmp_path / "run"
+    assert main(["run", str(case_file), "--out", str(out)]) == 2
+    line = one_line(capsys)
+    assert "332 particles" in line and "need about 0.0017 GB" in line and "--ignore-memory-check" in line
+    assert not out.exists()
+    assert main(["run", str(case_file), "--out", str(out), "--ignore-memory-check"]) == 0
+
+
+def test_collapsing_dt_stops_with_the_criterion_and_what_to_try(case_file, tmp_path, capsys):
+    # nu = 1e6 m2/s: the viscous limit 0.125 dx^2 / nu = 5e-11 s, 1e9 steps to t_end
+    path = tmp_path / "viscous.toml"
+    path.write_text(CASE.replace('method = "cmps-hs"', 'method = "cmps-hs"\nnu = 1e6'))
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out)]) == 1
+    line = one_line(capsys)
+    assert "dt = 5e-11 s, limited by the viscous criterion" in line and "over the bound of 1e+07" in line
+    assert "a smaller nu" in line and not out.exists()
+
+
+def test_snapshots_record_their_output_time_and_snapshot_0_its_density(finished):
+    particles, _ = ra.open_run(finished)
+    assert particles["time"].dtype == "float64"  # seconds, not dates in 1970
+    assert list(particles["output_time"].values) == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04, 0.05], abs=0)
+    first = particles.isel(time=0)
+    fluid = particles["kind"].values == 0
+    # a still tank at t = 0: the interior sits on the lattice (n = n0 > 0), the top row is surface
+    assert (first["n"].values[fluid] > 0).all() and first["free_surface"].values[fluid].any()
+    assert not first["free_surface"].values[fluid].all()
+
+
+@pytest.mark.parametrize("content", [b"", b"garbage" * 100, None])
+def test_report_of_a_bad_vv_archive_is_one_line(tmp_path, content):
+    path = tmp_path / "vv.nc"
+    if content is None:  # a valid netCDF file without /convergence
+        import netCDF4
+        netCDF4.Dataset(path, "w").close()
+    else:
+        path.write_bytes(content)
+    result = subprocess.run([sys.executable, "-m", "mpsval.cli", "report", str(tmp_path)], capture_output=True,
+                            text=True, check=False)
+    assert result.returncode == 1 and result.stderr.count("\n") == 1 and "Traceback" not in result.stderr, result.stderr

@@ -1,0 +1,259 @@
+"""Faults during a run and during its resume: kill -9, a second writer, a full disk, corrupt
+checkpoints, run.json and archives, SIGINT and SIGTERM. After each, every snapshot that was
+complete before the fault is still there bitwise, a resume that fails before its first new
+snapshot leaves the trusted content (ra.trusted_digest) unchanged, and the resumed archive equals
+the uninterrupted one. No tolerance anywhere: a resumed run is bitwise the same run."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+from test_run_archive import SMALL_CASE
+
+from mpsval.cli import main
+from mpsval.io import run_archive as ra
+from mpsval.method.step import Simulation, SimulationError
+
+# the coarse still-water tank of the archive tests (332 particles, t_end 0.3 s, dt 1 ms)
+CASE = SMALL_CASE
+#: checkpoints every 5 snapshots: a resume recomputes up to 4 snapshots the archive already holds
+EVERY = "5"
+ENV = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="passive")
+
+
+@pytest.fixture(scope="module")
+def case_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("case") / "tiny.toml"
+    path.write_text(CASE)
+    return path
+
+
+def run_argv(case_file, out, *extra):
+    return ["run", str(case_file), "--out", str(out), "--checkpoint-every", EVERY, *extra]
+
+
+def resume_argv(out):
+    return ["run", "--resume", "--out", str(out), "--checkpoint-every", EVERY]
+
+
+def subprocess_command(argv):
+    return [sys.executable, "-m", "mpsval.cli", *argv]
+
+
+def read_all(run_dir) -> dict:
+    particles, probes = ra.open_run(run_dir)
+    arrays = {f"particles.{name}": particles[name].values for name in [*particles.data_vars, "time"]}
+    return arrays | {f"probes.{name}": probes[name].values for name in [*probes.data_vars, "time"]}
+
+
+@pytest.fixture(scope="module")
+def reference(case_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("reference") / "run"
+    assert main(run_argv(case_file, out)) == 0
+    return read_all(out)
+
+
+def assert_prefix_kept(run_dir, before: dict) -> None:
+    """Every snapshot and probe record complete before a fault is still there, bitwise."""
+    after = read_all(run_dir)
+    for name, values in before.items():
+        np.testing.assert_array_equal(after[name][: len(values)], values, err_msg=name)
+
+
+def assert_equals(run_dir, reference: dict) -> None:
+    after = read_all(run_dir)
+    assert after.keys() == reference.keys()
+    for name, values in reference.items():
+        np.testing.assert_array_equal(after[name], values, err_msg=name)
+
+
+def failing_step(fail_at):
+    original = Simulation.step
+
+    def step(self):
+        if self.step_index + 1 == fail_at:
+            raise SimulationError("injected failure", self.step_index + 1, self.time)
+        return original(self)
+    return step
+
+
+@pytest.fixture
+def stopped_run(case_file, tmp_path, monkeypatch):
+    """A run stopped at step 138: 14 complete snapshots (t = 0 .. 0.13) and checkpoints at 5 and 10."""
+    out = tmp_path / "run"
+    with monkeypatch.context() as patch:
+        patch.setattr(Simulation, "step", failing_step(138))
+        assert main(run_argv(case_file, out)) == 1
+    assert ra.archive_counts(out)["snapshots"] == 14
+    return out
+
+
+def test_resume_that_fails_before_its_first_new_snapshot_changes_nothing(stopped_run, reference, monkeypatch,
+                                                                         capsys):
+    # catches: a resume lowering the complete count to its checkpoint's (14 became 10), or
+    # rewriting the snapshots it recomputes; and an injected full disk in the middle of the
+    # first new snapshot
+    digest, before = ra.trusted_digest(stopped_run), read_all(stopped_run)
+    with monkeypatch.context() as patch:
+        patch.setattr(Simulation, "step", failing_step(125))  # in the replay of snapshots 10..13
+        assert main(resume_argv(stopped_run)) == 1
+    assert ra.trusted_digest(stopped_run) == digest
+    original = ra.RunWriter._write_snapshot
+
+    def disk_full_half_way(self, k, output_time):
+        self.particles["time"][k] = -1.0  # a partial write, then the disk is full
+        raise OSError(28, "No space left on device")
+    with monkeypatch.context() as patch:
+        patch.setattr(ra.RunWriter, "_write_snapshot", disk_full_half_way)
+        assert main(resume_argv(stopped_run)) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "No space left on device" in err[-1] and '"status": "failed"' in (stopped_run / ra.RUN).read_text()
+    assert ra.trusted_digest(stopped_run) == digest
+    assert_prefix_kept(stopped_run, before)
+    monkeypatch.setattr(ra.RunWriter, "_write_snapshot", original)
+    assert main(resume_argv(stopped_run)) == 0
+    assert_equals(stopped_run, reference)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "random bytes"])
+def test_damaged_newest_checkpoint_falls_back_to_the_previous(stopped_run, reference, damage):
+    newest = sorted((stopped_run / ra.CHECKPOINTS).glob("state_*.npz"))[-1]
+    data = newest.read_bytes()
+    newest.write_bytes(data[: len(data) // 2] if damage == "truncated" else random.Random(1).randbytes(len(data)))
+    assert main(resume_argv(stopped_run)) == 0
+    assert_equals(stopped_run, reference)
+
+
+def test_no_usable_checkpoint_is_one_line_and_changes_nothing(stopped_run, capsys):
+    digest = ra.trusted_digest(stopped_run)
+    for path in (stopped_run / ra.CHECKPOINTS).glob("state_*.npz"):
+        path.write_bytes(path.read_bytes()[:100])
+    assert main(resume_argv(stopped_run)) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no usable checkpoint" in err[0]
+    assert ra.trusted_digest(stopped_run) == digest
+
+
+def test_corrupt_run_json_is_reported_and_resumed_over(stopped_run, reference, capsys):
+    (stopped_run / ra.RUN).write_text('{"status": "runn')
+    assert main(["info", str(stopped_run)]) == 0
+    assert "status          unknown" in capsys.readouterr().out
+    assert main(resume_argv(stopped_run)) == 0
+    assert_equals(stopped_run, reference)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty"])
+def test_damaged_archive_is_refused_in_one_line_and_left_alone(stopped_run, capsys, damage):
+    path = stopped_run / ra.PARTICLES
+    path.write_bytes(path.read_bytes()[:2000] if damage == "truncated" else b"")
+    files = {p: p.read_bytes() for p in stopped_run.rglob("*") if p.is_file() and p.name != ra.LOG}
+    for argv in (["info", str(stopped_run)], resume_argv(stopped_run)):
+        assert main(argv) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "unreadable" in err[0] and "Traceback" not in err[0], err
+    assert {p: p.read_bytes() for p in files} == files
+
+
+def running_pid(run_dir):
+    try:
+        record = ra.read_run_json(run_dir)
+    except ra.ArchiveError:  # being replaced
+        return None
+    return record.get("pid") if record.get("status") == "running" else None
+
+
+def test_second_writer_exits_2_and_touches_nothing(stopped_run, reference, monkeypatch, capsys):
+    first = subprocess.Popen(subprocess_command(resume_argv(stopped_run)), env=ENV, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (ra.writer_alive(stopped_run) and running_pid(stopped_run) == first.pid):
+        assert first.poll() is None and time.monotonic() < deadline, "the first resume never started"
+        time.sleep(0.02)
+    monkeypatch.setattr(ra.RunLock, "RETRY_SECONDS", 0.0)
+    log = (stopped_run / ra.LOG).read_text()
+    assert main(resume_argv(stopped_run)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"is being written by pid {first.pid}" in err[0], err
+    # the loser wrote neither a status nor a log line into the live run
+    assert (stopped_run / ra.LOG).read_text().startswith(log) and "being written" not in (stopped_run / ra.LOG).read_text()
+    assert running_pid(stopped_run) == first.pid and ra.read_run_json(stopped_run)["status"] != "failed"
+    assert first.wait(timeout=120) == 0, first.stderr.read()
+    assert_equals(stopped_run, reference)
+
+
+def wait_for_snapshots(run_dir, count, process):
+    deadline = time.monotonic() + 60
+    while True:
+        assert process.poll() is None, "the run ended before the fault"
+        assert time.monotonic() < deadline
+        try:
+            if ra.archive_counts(run_dir)["snapshots"] >= count:
+                return
+        except (ra.ArchiveError, FileNotFoundError):
+            pass
+        time.sleep(0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_with_interrupted_and_a_live_run_is_readable(case_file, reference, tmp_path, capsys, signum):
+    out = tmp_path / "run"
+    process = subprocess.Popen(subprocess_command(run_argv(case_file, out)), env=ENV, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    wait_for_snapshots(out, 3, process)
+    # the live run: mpsval's readers and plain xarray open it while it writes
+    assert main(["info", str(out)]) == 0
+    assert f"running (pid {process.pid}" in capsys.readouterr().out
+    assert main(["export-vtk", str(out), "--out", str(tmp_path / "vtk")]) == 0
+    with xr.open_dataset(out / ra.PARTICLES, decode_times=False) as live:
+        assert live.attrs[ra.LAST_COMPLETE] >= 3
+    before = read_all(out)
+    process.send_signal(signum)
+    assert process.wait(timeout=60) == 128 + signum
+    err = process.stderr.read().strip().splitlines()
+    name = signal.Signals(signum).name
+    assert len(err) == 1 and f"interrupted by {name}" in err[0] and "--resume" in err[0], err
+    assert '"status": "interrupted"' in (out / ra.RUN).read_text()
+    assert_prefix_kept(out, before)
+    assert main(resume_argv(out)) == 0
+    assert_equals(out, reference)
+
+
+@pytest.mark.slow
+def test_kill_9_during_a_run_and_during_its_resumes(case_file, reference, tmp_path, capsys):
+    # kills at random moments (seeded): some land before the first snapshot, some in a resume's
+    # replay (before its first new snapshot: the digest must not change), some after it
+    rng = random.Random(11)
+    out = tmp_path / "run"
+    argv = run_argv(case_file, out)
+    for attempt in range(4):
+        if (out / ra.PARTICLES).exists() and ra.archive_counts(out)["snapshots"] > 0:
+            before, digest = read_all(out), ra.trusted_digest(out)
+            count = ra.archive_counts(out)["snapshots"]
+            argv = resume_argv(out)
+        else:
+            import shutil
+            shutil.rmtree(out, ignore_errors=True)
+            before, digest, count = {}, None, 0
+        process = subprocess.Popen(subprocess_command(argv), env=ENV, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(1.0, 5.0))
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        if not (out / ra.PARTICLES).exists():
+            continue
+        assert_prefix_kept(out, before)
+        if ra.archive_counts(out)["snapshots"] == count and digest is not None:
+            assert ra.trusted_digest(out) == digest, f"attempt {attempt}: killed before a new snapshot"
+        if process.returncode == -signal.SIGKILL and ra.archive_counts(out)["snapshots"] < 31:
+            assert main(["info", str(out)]) == 0
+            assert "interrupted (the writer" in capsys.readouterr().out
+    final = resume_argv(out) if (out / ra.PARTICLES).exists() else run_argv(case_file, out)
+    assert main(final) in (0, 2)  # 2: the last kill came after the run completed
+    assert_equals(out, reference)
