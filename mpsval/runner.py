@@ -184,6 +184,8 @@ class _Resume:
     trusted: tuple[int, int]
     t_end: float
     history: str
+    #: checkpoints passed over, with why (logged once the run's log is open)
+    skipped: list[str]
 
 
 def _resumable(out_dir: Path, extend_t_end: float | None) -> _Resume:
@@ -208,13 +210,11 @@ def _resumable(out_dir: Path, extend_t_end: float | None) -> _Resume:
         checkpoint, skipped = ra.newest_checkpoint(out_dir, archive["snapshots"])
     except ra.ArchiveError as error:
         raise RunError(f"cannot resume: {error}") from error
-    for reason in skipped:
-        LOGGER.warning("skipped checkpoint %s", reason)
     t_end = archive["t_end"]
     if extend_t_end is not None and extend_t_end <= t_end:
         raise RunInputError(f"--extend-t-end {extend_t_end:g} must be later than the run's t_end = {t_end:g} s")
     return _Resume(case, checkpoint, (archive["snapshots"], archive["records"]), extend_t_end or t_end,
-                   archive["history"])
+                   archive["history"], skipped)
 
 
 def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end: float | None = None,
@@ -278,6 +278,8 @@ def _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave,
     else:
         sha = case_sha256((out_dir / ra.CASE).read_bytes())
     handler = _log_to(out_dir)
+    for reason in resumed.skipped if resume else ():
+        LOGGER.warning("skipped checkpoint %s", reason)
     if lock.stale:
         LOGGER.warning("took over the stale lock of %s (that process is gone)", lock.stale)
     attributes = {"mpsval_case": case.name, "mpsval_method": case.method, "mpsval_dx": case.dx,
