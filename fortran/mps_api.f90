@@ -4,15 +4,16 @@
 !> with 0-based indices. Validation of shapes and dtypes happens in mpsval/kernels/compiled.py.
 module mps_api
   use, intrinsic :: iso_c_binding, only: c_double, c_int64_t
-  use mps_weight, only: weight, reference_lattice, lattice_inverse_distance_sum
+  use mps_weight, only: weight, reference_lattice, lattice_inverse_distance_sum, lattice_neighbour_count
   use mps_neighbours, only: count_neighbours, fill_neighbours, count_sublist, fill_sublist
   use mps_operators, only: number_density, gradient_standard, gradient_cmps, &
                            laplacian_scalar, laplacian_vector, viscous_sbv, number_density_rate, &
-                           viscous_sbv_normalised, number_density_rate_normalised, gradient_cmps_corrected
+                           viscous_sbv_normalised, number_density_rate_normalised, gradient_cmps_corrected, &
+                           neighbour_count, concentration_gradient
   use mps_ppe, only: source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
                      defined_role_unknown => role_unknown, defined_role_dirichlet => role_dirichlet, &
                      defined_role_excluded => role_excluded
-  use mps_boundary, only: ppe_role, collision, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
+  use mps_boundary, only: ppe_role, ppe_role_counted, collision, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
                           defined_kind_dummy => kind_dummy
   use mps_kinds, only: defined_info_ok => info_ok, defined_info_bad_dim => info_bad_dim, &
                        defined_info_bad_radius => info_bad_radius, defined_info_nonfinite => info_nonfinite, &
@@ -29,7 +30,8 @@ module mps_api
             api_number_density_rate, api_ppe_source_density, api_ppe_source_hs, api_ppe_roles, &
             api_count_laplacian_matrix, api_fill_laplacian_matrix, api_threads, api_set_threads, &
             api_collision, api_lattice_inverse_distance_sum, &
-            api_viscous_sbv_normalised, api_number_density_rate_normalised, api_gradient_cmps_corrected
+            api_viscous_sbv_normalised, api_number_density_rate_normalised, api_gradient_cmps_corrected, &
+            api_lattice_neighbour_count, api_neighbour_count, api_concentration_gradient, api_ppe_roles_counted
 
 contains
 
@@ -93,6 +95,15 @@ contains
     integer(c_int64_t), intent(out) :: info
     call lattice_inverse_distance_sum(dim, re_over_l0, l0, sum_inv_r, info)
   end subroutine api_lattice_inverse_distance_sum
+
+  !> Number N0 of reference-lattice neighbours 0 < r < re (the neighbour-count free-surface test).
+  subroutine api_lattice_neighbour_count(dim, re_over_l0, count, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim
+    real(c_double), intent(in) :: re_over_l0
+    integer(c_int64_t), intent(out) :: count, info
+    call lattice_neighbour_count(dim, re_over_l0, count, info)
+  end subroutine api_lattice_neighbour_count
 
   !> Count pass of the cell-linked-list neighbour search (CSR offsets for |r_ij| <= radius).
   subroutine api_count_neighbours(dim, n, pos, radius, offsets, info)
@@ -278,6 +289,39 @@ contains
     integer(c_int64_t), intent(out) :: role(n)
     role = ppe_role(particle_kind, nd, n0, beta)
   end subroutine api_ppe_roles
+
+  !> PPE roles with the neighbour-count criterion: n*_i < beta n0 and N_i < count_ratio N0
+  !> (Tanaka & Masunaga 2010).
+  subroutine api_ppe_roles_counted(n, particle_kind, nd, n0, beta, count, count0, count_ratio, role)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: n, count0
+    integer(c_int64_t), intent(in) :: particle_kind(n), count(n)
+    real(c_double), intent(in) :: nd(n), n0, beta, count_ratio
+    integer(c_int64_t), intent(out) :: role(n)
+    role = ppe_role_counted(particle_kind, nd, n0, beta, count, count0, count_ratio)
+  end subroutine api_ppe_roles_counted
+
+  !> Neighbour count within re (Tanaka & Masunaga 2010).
+  subroutine api_neighbour_count(dim, n, pos, nnz, offsets, indices, re, count, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, nnz
+    real(c_double), intent(in) :: pos(dim, n), re
+    integer(c_int64_t), intent(in) :: offsets(0:n), indices(nnz)
+    integer(c_int64_t), intent(out) :: count(n)
+    integer(c_int64_t), intent(out) :: info
+    call neighbour_count(dim, n, pos, nnz, offsets, indices, re, count, info)
+  end subroutine api_neighbour_count
+
+  !> Concentration gradient of particle shifting (Lind et al. 2012 with the MPS kernel).
+  subroutine api_concentration_gradient(dim, n, pos, nnz, offsets, indices, re, n0, grad, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, nnz
+    real(c_double), intent(in) :: pos(dim, n), re, n0
+    integer(c_int64_t), intent(in) :: offsets(0:n), indices(nnz)
+    real(c_double), intent(out) :: grad(dim, n)
+    integer(c_int64_t), intent(out) :: info
+    call concentration_gradient(dim, n, pos, nnz, offsets, indices, re, n0, grad, info)
+  end subroutine api_concentration_gradient
 
   !> Count pass of the Eq. 6 PPE matrix assembly (row offsets over the unknowns).
   subroutine api_count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)

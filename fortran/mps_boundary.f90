@@ -8,7 +8,7 @@ module mps_boundary
   !> particle kinds, as stored in the run archive
   integer(i8), parameter, public :: kind_fluid = 0_i8, kind_wall = 1_i8, kind_dummy = 2_i8
 
-  public :: ppe_role, collision
+  public :: ppe_role, ppe_role_counted, collision
 
 contains
 
@@ -27,6 +27,20 @@ contains
       role = role_unknown
     end if
   end function ppe_role
+
+  !> PPE role with the neighbour-count criterion of Tanaka & Masunaga (2010): a fluid or wall
+  !> particle is a free-surface (Dirichlet) particle only if n*_i < beta n0 AND its neighbour count
+  !> N_i < count_ratio N0 (N_i from neighbour_count within the number-density radius, N0 the same
+  !> count on the reference lattice; Tanaka & Masunaga use count_ratio = 0.85). A sheared interior
+  !> particle whose number density dips below beta n0 keeps its neighbours and stays an unknown.
+  !> Dummy particles are excluded as in ppe_role.
+  elemental function ppe_role_counted(particle_kind, nd, n0, beta, count, count0, count_ratio) result(role)
+    integer(i8), intent(in) :: particle_kind, count, count0
+    real(dp), intent(in) :: nd, n0, beta, count_ratio
+    integer(i8) :: role
+    role = ppe_role(particle_kind, nd, n0, beta)
+    if (role == role_dirichlet .and. real(count, dp) >= count_ratio * real(count0, dp)) role = role_unknown
+  end function ppe_role_counted
 
   !> Collision model of the original MPS codes (Koshizuka & Oka 1996 family; not in Gotoh &
   !> Khayyer 2008): a fluid particle i approaching a neighbour j closer than `distance`, with

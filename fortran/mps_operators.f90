@@ -14,7 +14,9 @@
 !>   Eqs. 4-5, Eq. 14 and its variant without p-hat;
 !> - rates, sum_j -re (r_j - r_i) . (u_j - u_i) / r_ij^3 (rate_pair_sum): Dn/Dt (Eq. 25), its
 !>   lattice-normalised variant and the HS source (Eq. 26, in mps_ppe);
-!> - strain-based viscosity (strain_pair_sum): Eqs. 15-18 and the lattice-normalised variant.
+!> - strain-based viscosity (strain_pair_sum): Eqs. 15-18 and the lattice-normalised variant;
+!> - neighbour counts and the concentration gradient of particle shifting (issue 12, not in the
+!>   paper): Tanaka & Masunaga (2010), Lind et al. (2012).
 !> Merging families further (the number density into the Laplacian loop with m = 0, the rate
 !> into the strain loop behind a branch) was measured 5-10 % slower on those kernels.
 module mps_operators
@@ -25,7 +27,7 @@ module mps_operators
 
   public :: number_density, gradient_standard, gradient_cmps, gradient_cmps_corrected, &
             laplacian_scalar, laplacian_vector, viscous_sbv, viscous_sbv_normalised, &
-            number_density_rate, number_density_rate_normalised
+            number_density_rate, number_density_rate_normalised, neighbour_count, concentration_gradient
 
 contains
 
@@ -344,5 +346,64 @@ contains
     n_s = real(dim + 3_i8, dp) / real(2_i8 * dim * (dim + 2_i8), dp) * re * sum_inv_r
     visc = 2.0_dp * nu / n_s * visc
   end subroutine viscous_sbv_normalised
+
+  ! ---- free surface and shifting (issue 12; not in Gotoh & Khayyer 2008) ----------------------
+
+  !> Neighbour count N_i = #{j : 0 < r_ij < re}, the second free-surface criterion of Tanaka &
+  !> Masunaga (2010): a sheared interior particle keeps its neighbours while its number density
+  !> dips, a surface particle has lost about half of them.
+  subroutine neighbour_count(dim, n, pos, nnz, offsets, indices, re, count, info)
+    integer(i8), intent(in) :: dim, n, nnz
+    real(dp), intent(in) :: pos(dim, n), re
+    integer(i8), intent(in) :: offsets(0:n), indices(nnz)
+    integer(i8), intent(out) :: count(n)
+    integer(i8), intent(out) :: info
+    integer(i8) :: i, k, j, acc
+    real(dp) :: rij(dim), r
+    logical :: inside
+
+    info = info_ok
+    !$omp parallel do schedule(static) private(k, j, rij, r, acc, inside) reduction(max:info)
+    do i = 1_i8, n
+      acc = 0_i8
+      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+        j = indices(k) + 1_i8
+        call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
+        if (inside) acc = acc + 1_i8
+      end do
+      count(i) = acc
+    end do
+    !$omp end parallel do
+  end subroutine neighbour_count
+
+  !> Concentration gradient of particle shifting (Lind et al. 2012, written with the MPS kernel):
+  !> grad C_i = Ds/n0 sum_j w(r_ij) (r_j - r_i) / r_ij^2, the MPS gradient (Eq. 4 form) of a
+  !> concentration 1 carried by every particle (fluid, wall and dummy). Zero in the interior of a
+  !> uniform lattice (the pairs cancel); at a free surface it points into the fluid, towards the
+  !> neighbours. The shift dr = -A l0 |u| dt grad C (mpsval.method.step) moves particles down it.
+  subroutine concentration_gradient(dim, n, pos, nnz, offsets, indices, re, n0, grad, info)
+    integer(i8), intent(in) :: dim, n, nnz
+    real(dp), intent(in) :: pos(dim, n), re, n0
+    integer(i8), intent(in) :: offsets(0:n), indices(nnz)
+    real(dp), intent(out) :: grad(dim, n)
+    integer(i8), intent(out) :: info
+    integer(i8) :: i, k, j
+    real(dp) :: rij(dim), r, acc(dim)
+    logical :: inside
+
+    info = info_ok
+    !$omp parallel do schedule(static) private(k, j, rij, r, acc, inside) reduction(max:info)
+    do i = 1_i8, n
+      acc = 0.0_dp
+      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+        j = indices(k) + 1_i8
+        call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
+        if (.not. inside) cycle
+        acc = acc + weight(r, re) / (r * r) * rij
+      end do
+      grad(:, i) = real(dim, dp) / n0 * acc
+    end do
+    !$omp end parallel do
+  end subroutine concentration_gradient
 
 end module mps_operators

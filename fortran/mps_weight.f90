@@ -4,7 +4,7 @@ module mps_weight
   implicit none
   private
 
-  public :: weight, reference_lattice, lattice_inverse_distance_sum
+  public :: weight, reference_lattice, lattice_inverse_distance_sum, lattice_neighbour_count
 
 contains
 
@@ -50,19 +50,34 @@ contains
     call lattice_sums(dim, re_over_l0, l0, sum_w, sum_wr2, sum_inv_r, info)
   end subroutine lattice_inverse_distance_sum
 
+  !> Number N0 of neighbours 0 < r < re of an interior particle of the square/cubic lattice (12 in
+  !> 2-D at re = 2.1 l0): the reference of the neighbour-count free-surface criterion
+  !> (mps_boundary: ppe_role_counted).
+  pure subroutine lattice_neighbour_count(dim, re_over_l0, count, info)
+    integer(i8), intent(in) :: dim
+    real(dp), intent(in) :: re_over_l0
+    integer(i8), intent(out) :: count
+    integer(i8), intent(out) :: info
+    real(dp) :: sum_w, sum_wr2, sum_inv_r
+    call lattice_sums(dim, re_over_l0, 1.0_dp, sum_w, sum_wr2, sum_inv_r, info, count)
+  end subroutine lattice_neighbour_count
+
   !> Sums over the lattice points 0 < r < re around the origin: sum w (Eq. 8), sum w r^2 (the
   !> numerator of Eq. 7) and sum 1/r.
-  pure subroutine lattice_sums(dim, re_over_l0, l0, sum_w, sum_wr2, sum_inv_r, info)
+  pure subroutine lattice_sums(dim, re_over_l0, l0, sum_w, sum_wr2, sum_inv_r, info, count)
     integer(i8), intent(in) :: dim
     real(dp), intent(in) :: re_over_l0, l0
     real(dp), intent(out) :: sum_w, sum_wr2, sum_inv_r
     integer(i8), intent(out) :: info
+    !> the number of those points
+    integer(i8), intent(out), optional :: count
     integer(i8) :: kmax, a, b, c, clo, chi
     real(dp) :: re, r, w
 
     sum_w = 0.0_dp
     sum_wr2 = 0.0_dp
     sum_inv_r = 0.0_dp
+    if (present(count)) count = 0_i8
     if (dim /= 2_i8 .and. dim /= 3_i8) then
       info = info_bad_dim
       return
@@ -90,6 +105,7 @@ contains
           sum_w = sum_w + w
           sum_wr2 = sum_wr2 + w * r * r
           sum_inv_r = sum_inv_r + 1.0_dp / r
+          if (present(count)) count = count + 1_i8
         end do
       end do
     end do

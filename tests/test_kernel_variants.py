@@ -54,3 +54,35 @@ def test_variants_refuse_bad_constants(setup):
         fk.viscous_sbv_normalised(cloud["pos"], cloud["u"], nbrs, re, 1.0, -1.0)
     with pytest.raises(ValueError, match="sum_inv_r must be positive"):
         fk.number_density_rate_normalised(cloud["pos"], cloud["u"], nbrs, re, n0, np.nan)
+
+
+# --- free surface and shifting (issue 12) --------------------------------------------------------
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_lattice_neighbour_count(dim):
+    for re_over_l0 in RE_OVER_L0:
+        assert fk.lattice_neighbour_count(dim, re_over_l0) == ref.lattice_neighbour_count(dim, re_over_l0)
+    # re = 2.1 l0 in 2-D: 4 at l0, 4 at sqrt(2) l0, 4 at 2 l0
+    assert fk.lattice_neighbour_count(2, 2.1) == 12
+
+
+def test_neighbour_count_and_counted_roles_match_their_twins(setup):
+    cloud, nbrs, re, n0, _ = setup
+    count = fk.neighbour_count(cloud["pos"], nbrs, re)
+    assert count.dtype == np.int64
+    np.testing.assert_array_equal(count, ref.neighbour_count(cloud["pos"], nbrs, re))
+    nd = fk.number_density(cloud["pos"], nbrs, re)
+    count0 = fk.lattice_neighbour_count(cloud["dim"], re)
+    args = (cloud["kind"], nd, n0, 0.97, count, count0, 0.85)
+    roles = fk.ppe_roles_counted(*args)
+    np.testing.assert_array_equal(roles, ref.ppe_roles_counted(*args))
+    # the count criterion only ever keeps particles in the PPE that the number density flags
+    plain = fk.ppe_roles(cloud["kind"], nd, n0, 0.97)
+    assert np.all((roles == plain) | ((plain == 1) & (roles == 0)))
+    assert np.count_nonzero(roles == 1) > 0, "the cloud should have free-surface particles left"
+
+
+def test_concentration_gradient_matches_its_twin(setup):
+    cloud, nbrs, re, n0, _ = setup
+    args = (cloud["pos"], nbrs, re, n0)
+    assert_close(fk.concentration_gradient(*args), ref.concentration_gradient(*args))

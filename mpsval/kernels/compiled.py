@@ -96,6 +96,16 @@ def lattice_inverse_distance_sum(dim: int, re_over_l0: float, l0: float = 1.0) -
     return float(total)
 
 
+def lattice_neighbour_count(dim: int, re_over_l0: float) -> int:
+    """Number N0 of neighbours 0 < r < re of an interior particle of the square/cubic lattice
+    (12 in 2-D at re = 2.1 l0): the reference of :func:`ppe_roles_counted`."""
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+    count, info = _api.api_lattice_neighbour_count(dim=dim, re_over_l0=positive("re_over_l0", re_over_l0))
+    _check_info("lattice_neighbour_count", info)
+    return int(count)
+
+
 def neighbours(pos, radius) -> Neighbours:
     """Cell-linked-list neighbour search (count pass, then fill pass) into a CSR list."""
     pos = positions(pos)
@@ -266,6 +276,43 @@ def ppe_roles(particle_kind, nd, n0, beta) -> np.ndarray:
     particle_kind = _kinds(particle_kind, nd.size)
     beta = positive("beta", beta)
     return _api.api_ppe_roles(particle_kind=particle_kind, nd=nd, n0=positive("n0", n0), beta=beta, n=nd.size)
+
+
+def neighbour_count(pos, nbrs: Neighbours, re) -> np.ndarray:
+    """Neighbour count N_i = #{j : 0 < r_ij < re} (Tanaka & Masunaga 2010), int64."""
+    pos, re = _operator_inputs(pos, nbrs, re)
+    count, info = _api.api_neighbour_count(pos=pos.T, re=re, **_csr(nbrs))
+    _check_info("neighbour_count", info)
+    return count
+
+
+def ppe_roles_counted(particle_kind, nd, n0, beta, count, count0: int, count_ratio) -> np.ndarray:
+    """PPE roles with the neighbour-count criterion (Tanaka & Masunaga 2010): dummy -> excluded;
+    n* < beta n0 and N_i < count_ratio N0 -> Dirichlet (free surface); else unknown. ``count``
+    from :func:`neighbour_count` at the number-density radius, ``count0`` from
+    :func:`lattice_neighbour_count` at the same re/l0."""
+    nd = float_vector("nd", nd)
+    n = nd.size
+    particle_kind = _kinds(particle_kind, n)
+    count = int_array("count", count, (n,))
+    count0 = int(count0)
+    if count0 < 1:
+        raise ValueError(f"count0 must be a positive neighbour count, got {count0!r}")
+    count_ratio = float(count_ratio)
+    if not 0.0 < count_ratio <= 1.0:
+        raise ValueError(f"count_ratio must lie in (0, 1], got {count_ratio!r}")
+    return _api.api_ppe_roles_counted(particle_kind=particle_kind, nd=nd, n0=positive("n0", n0),
+                                      beta=positive("beta", beta), count=count, count0=count0,
+                                      count_ratio=count_ratio, n=n)
+
+
+def concentration_gradient(pos, nbrs: Neighbours, re, n0) -> np.ndarray:
+    """grad C_i = Ds/n0 sum_j w_ij (r_j - r_i)/r_ij^2 over every neighbour: the concentration
+    gradient of Lind et al. (2012) particle shifting with the MPS kernel (see mps_operators)."""
+    pos, re = _operator_inputs(pos, nbrs, re)
+    grad, info = _api.api_concentration_gradient(pos=pos.T, re=re, n0=positive("n0", n0), **_csr(nbrs))
+    _check_info("concentration_gradient", info)
+    return grad.T
 
 
 def collision(pos, u, particle_kind, nbrs: Neighbours, distance, restitution) -> np.ndarray:

@@ -46,6 +46,11 @@ def lattice_inverse_distance_sum(dim: int, re_over_l0: float, l0: float = 1.0) -
     return float((1.0 / r[r < re_over_l0 * l0]).sum())
 
 
+def lattice_neighbour_count(dim: int, re_over_l0: float) -> int:
+    """number of lattice points 0 < r < re around the origin."""
+    return int(np.count_nonzero(_lattice_distances(dim, re_over_l0, 1.0) < re_over_l0))
+
+
 def neighbours(pos, radius) -> Neighbours:
     """All j != i with |r_j - r_i| <= radius, rows ascending (k-d tree search)."""
     tree = cKDTree(pos)
@@ -182,6 +187,25 @@ def ppe_roles(particle_kind, nd, n0, beta) -> np.ndarray:
     """dummy -> excluded; n* < beta n0 -> Dirichlet; otherwise unknown."""
     role = np.where(nd < beta * n0, ROLE_DIRICHLET, ROLE_UNKNOWN)
     return np.where(particle_kind == KIND_DUMMY, ROLE_EXCLUDED, role).astype(np.int64)
+
+
+def neighbour_count(pos, nbrs: Neighbours, re) -> np.ndarray:
+    """N_i = #{j : 0 < r_ij < re}."""
+    i, _, _, _ = _pairs(pos, nbrs, re)
+    return np.bincount(i, minlength=len(pos)).astype(np.int64)
+
+
+def ppe_roles_counted(particle_kind, nd, n0, beta, count, count0, count_ratio) -> np.ndarray:
+    """ppe_roles, but a Dirichlet particle with N_i >= count_ratio N0 neighbours stays unknown."""
+    role = ppe_roles(particle_kind, nd, n0, beta)
+    supported = count >= count_ratio * count0
+    return np.where((role == ROLE_DIRICHLET) & supported, ROLE_UNKNOWN, role).astype(np.int64)
+
+
+def concentration_gradient(pos, nbrs: Neighbours, re, n0) -> np.ndarray:
+    """Ds/n0 sum_j w_ij (r_j - r_i)/r_ij^2 (Lind et al. 2012 concentration gradient, MPS kernel)."""
+    i, _, rij, r = _pairs(pos, nbrs, re)
+    return pos.shape[1] / n0 * _sum_rows(len(pos), i, (weight(r, re) / r**2)[:, None] * rij)
 
 
 def collision(pos, u, particle_kind, nbrs: Neighbours, distance, restitution) -> np.ndarray:

@@ -28,6 +28,16 @@ CHOICES: dict[str, tuple[str, ...]] = {
     # (Eq. 25 overestimates it by (re/dim) sum 1/r / n0 = 1.42 at re = 2.1 l0 in 2-D).
     "ppe_source": ("density", "hs", "hs-corrected", "hs-normalised"),
     "laplacian": ("standard",),
+    # number-density: n* < beta n0 (Koshizuka & Oka 1996, as in Gotoh & Khayyer 2008).
+    # number-density-and-count: n* < beta n0 and N_i < free_surface_count_ratio N0, N_i the number
+    # of neighbours within re_n and N0 that of the reference lattice (Tanaka & Masunaga 2010):
+    # a sheared interior particle keeps its neighbours while its number density dips below beta n0
+    "free_surface": ("number-density", "number-density-and-count"),
+    # none; lind: after the correction step fluid particles move by dr = -A l0 |u| dt grad C
+    # (Lind et al. 2012), grad C the concentration gradient Ds/n0 sum_j w_ij r_ij/r_ij^2, with the
+    # component along the surface normal -grad C/|grad C| removed at free-surface particles and
+    # |dr| capped at shifting_max_over_l0 l0 (see Simulation.shift)
+    "shifting": ("none", "lind"),
     "ppe_solver": ("direct", "cg", "amg"),
 }
 
@@ -60,6 +70,12 @@ PRESETS: dict[str, dict[str, object]] = {
     "cmps-sbv": {"gradient": "cmps-corrected", "viscosity": "sbv-normalised", "ppe_source": "density"},
     "cmps-hs": {"gradient": "cmps-corrected", "viscosity": "laplacian", "ppe_source": "hs-normalised",
                 "density_error_weight": 0.2},
+    # cmps-hs with weak compressibility (wc), the neighbour-count free surface (count) and Lind
+    # shifting (shift): the combination the issue-12 diagnosis chose on the still tank and a free
+    # patch (see MethodOptions)
+    "cmps-hs-wc-count-shift": {"gradient": "cmps-corrected", "viscosity": "laplacian", "ppe_source": "hs-normalised",
+                               "density_error_weight": 0.2, "compressibility": 1.0e-6,
+                               "free_surface": "number-density-and-count", "shifting": "lind"},
 }
 
 
@@ -105,6 +121,36 @@ class MethodOptions:
       source (a mixed source that stops the number density from drifting; 0 = Eq. 26 alone).
     - compressibility = 0.45e-9 1/Pa (water): the PPE becomes lap p - rho alpha/dt^2 p = source
       (weakly compressible fluid, n/n0 - 1 = alpha p); it also keeps a fully confined fluid solvable.
+      Allowed up to 1e-5 1/Pa: the sound speed c = 1/sqrt(rho alpha) is then 10 m/s, about ten
+      times the speeds of the dam breaks here (sqrt(2 g H) = 2.4 m/s at H = 0.3 m), the usual
+      limit of weak compressibility. 1e-6 (c = 32 m/s) is the value of cmps-hs-wc-count-shift.
+    - free_surface = "number-density"; free_surface_count_ratio = 0.85: the neighbour-count
+      criterion N_i < 0.85 N0 of Tanaka & Masunaga (2010) (N0 = 12 within 2.1 l0 in 2-D, so a
+      particle with 11 neighbours is supported, one with 10 or fewer is not); used only with
+      free_surface = "number-density-and-count".
+    - shifting = "none"; shifting_coefficient = 2.0: A in dr = -A l0 |u| dt grad C, the value of
+      Lind et al. (2012) (who report A between 1 and 6 working); shifting_max_over_l0 = 0.2: the
+      cap |dr| <= 0.2 l0 of the same paper, so that one step never moves a particle far from the
+      position the pressure was solved for. Velocities are not corrected for the shift (Lind et al.
+      interpolate them by a Taylor expansion): the shift is at most A l0 |u| dt |grad C|, a small
+      fraction of the step's own displacement |u| dt wherever the lattice is nearly regular, and the
+      velocity error it leaves, |dr| |grad u|, is below the error of the operators themselves.
+
+    Presets and the stabilisers each still needs (measured on the built-in hydrostatic tank,
+    issue 12): every preset keeps the collision model, because without it particles close in on
+    each other and the run collapses (cmps, mps and cmps-hs on the dam break and the tank; the
+    diagnosis found no combination, shifting included, that runs without it); the density-error
+    weight 0.2 of the hs presets stops the number density from drifting (Eq. 26 alone lets
+    interior particles fall below beta n0); density_relaxation 0.2 damps the Eq. 10 presets'
+    two-step oscillation.
+    cmps-hs-wc-count-shift = cmps-hs + compressibility 1e-6 + free_surface number-density-and-count
+    + shifting lind. The stronger compressibility damps the projection's over-correction (a
+    linearised one-step gain up to 1.42, rectified by the clipping of negative pressure): the
+    still-tank gauge noise falls about 4000 times and the Lobovsky sensor-1 noise about 7 times.
+    The count criterion stops sheared interior particles from being flagged free surface (25 % to
+    1.6 % of a freely deforming patch), and shifting keeps that patch's area within 3.6 %. It still
+    needs the collision model and the density-error weight 0.2 (with 0.05 the tank stayed as quiet
+    in the diagnosis but it was not tested on a splashing flow), for the reasons above.
     - neighbour_skin_over_l0 = 0.5: extra radius of the neighbour list so that one list serves
       several steps (rebuilt when a particle moved half the skin); operators cut at their own re,
       so results do not depend on it.
@@ -131,6 +177,11 @@ class MethodOptions:
     density_relaxation: float = 0.2
     density_error_weight: float = 0.0
     compressibility: float = 0.45e-9
+    free_surface: str = "number-density"
+    free_surface_count_ratio: float = 0.85
+    shifting: str = "none"
+    shifting_coefficient: float = 2.0
+    shifting_max_over_l0: float = 0.2
 
     def __post_init__(self):
         for name, allowed in CHOICES.items():
@@ -143,7 +194,8 @@ class MethodOptions:
             "ppe_tolerance": (1e-15, 1e-2), "collision_distance_over_l0": (0.0, 1.0),
             "restitution": (0.0, 1.0), "neighbour_skin_over_l0": (0.0, 2.0),
             "density_relaxation": (0.01, 1.0), "density_error_weight": (0.0, 1.0),
-            "compressibility": (0.0, 1e-6),
+            "compressibility": (0.0, 1e-5), "free_surface_count_ratio": (0.01, 1.0),
+            "shifting_coefficient": (0.0, 10.0), "shifting_max_over_l0": (0.0, 0.5),
         }
         for name, (low, high) in ranges.items():
             value = getattr(self, name)
@@ -169,11 +221,11 @@ class MethodOptions:
         return dataclasses.asdict(self)
 
     def preset_name(self) -> str | None:
-        """The preset these options match in every setting the preset fixes, if any."""
-        for name, choice in PRESETS.items():
-            if all(getattr(self, key) == value for key, value in choice.items()):
-                return name
-        return None
+        """The preset these options match in every setting the preset fixes, if any; of several
+        (cmps-hs-wc-count-shift fixes everything cmps-hs does and more), the one fixing most."""
+        matches = [(len(choice), name) for name, choice in PRESETS.items()
+                   if all(getattr(self, key) == value for key, value in choice.items())]
+        return max(matches)[1] if matches else None
 
 
 def method_options(method: str | MethodOptions = "cmps-hs", overrides: Mapping[str, Any] | None = None) -> MethodOptions:

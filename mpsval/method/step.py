@@ -3,7 +3,10 @@
 One step: prediction u* = u + dt (g + viscous term), r* = r + dt u* (Eq. 20); number density n*
 (Eq. 8); free-surface particles n* < beta n0 get p = 0; PPE with the source of Eq. 10 or Eq. 26,
 assembled by the Fortran kernel and solved with scipy; correction u = u* - dt/rho grad p
-(Eq. 4 or Eq. 14; Eq. 21) and r = r* + dt (u - u*).
+(Eq. 4 or Eq. 14; Eq. 21) and r = r* + dt (u - u*). With ``shifting = lind`` the fluid particles
+are then shifted down the concentration gradient (Lind et al. 2012; Simulation.shift); with
+``free_surface = number-density-and-count`` a particle is free surface only if it has also lost
+neighbours (Tanaka & Masunaga 2010; Simulation.roles).
 
 Only fluid particles move. Wall particles take part in the PPE and the pressure gradient; dummy
 particles only complete the number density (and the velocity Laplacian, with u = 0).
@@ -82,6 +85,7 @@ class Simulation:
         self.n0_lap, self.lam = fk.reference_lattice(self.dim, options.re_lap_over_l0, dx)
         self.inverse_distance_sum_n = fk.lattice_inverse_distance_sum(self.dim, options.re_n_over_l0, dx)
         self.inverse_distance_sum_lap = fk.lattice_inverse_distance_sum(self.dim, options.re_lap_over_l0, dx)
+        self.count0_n = fk.lattice_neighbour_count(self.dim, options.re_n_over_l0)
         self.gravity = np.array(case.gravity[: self.dim], dtype=np.float64)
         self.cache = NeighbourCache(options.re_max_over_l0 * dx, options.re_n_over_l0 * dx,
                                     options.neighbour_skin_over_l0 * dx, self.n_pressure)
@@ -120,8 +124,41 @@ class Simulation:
         cache keeps the run's own lists, and so the run, as they were."""
         lists, _ = self.cache.fresh().get(self.particles.pos)
         self.number_density = fk.number_density(self.particles.pos, lists.near, self.re_n)
-        role = fk.ppe_roles(self.particles.kind, self.number_density, self.n0_n, self.options.beta)
+        role = self.roles(self.particles.pos, self.number_density, lists.near)
         self.free_surface = role == ROLE_DIRICHLET
+
+    def roles(self, pos, nd, nbrs) -> np.ndarray:
+        """PPE roles with the free-surface criterion of the options: n* < beta n0 (Eq. 8 test of
+        Koshizuka & Oka 1996), and with number-density-and-count also N_i < ratio N0 (Tanaka &
+        Masunaga 2010; N_i counted within re_n)."""
+        o, kind = self.options, self.particles.kind
+        if o.free_surface == "number-density-and-count":
+            count = fk.neighbour_count(pos, nbrs, self.re_n)
+            return fk.ppe_roles_counted(kind, nd, self.n0_n, o.beta, count, self.count0_n, o.free_surface_count_ratio)
+        return fk.ppe_roles(kind, nd, self.n0_n, o.beta)
+
+    def shift(self, pos, vel, surface, dt) -> None:
+        """Particle shifting of Lind et al. (2012) with the MPS kernel, in place on the fluid rows of
+        ``pos``: dr_i = -A l0 |u_i| dt grad C_i (A = shifting_coefficient, grad C from
+        fk.concentration_gradient over every neighbour within re_n, walls and dummies included, so
+        that a wall does not draw fluid into it); at free-surface particles (``surface``) the
+        component along the normal n = -grad C/|grad C| is removed, so the surface is not pushed
+        outwards (the free-surface correction of Lind et al.); |dr_i| is then capped at
+        shifting_max_over_l0 l0. Velocities are left as they are (see MethodOptions)."""
+        o, nf = self.options, self.n_fluid
+        lists, _ = self.cache.get(pos)
+        grad_c = fk.concentration_gradient(pos, lists.near, self.re_n, self.n0_n)[:nf]
+        speed = np.sqrt((vel[:nf] ** 2).sum(axis=1))
+        dr = -(o.shifting_coefficient * self.dx * dt * speed)[:, None] * grad_c
+        at_surface = surface[:nf]
+        g = grad_c[at_surface]
+        size = np.sqrt((g**2).sum(axis=1))
+        normal = -g / np.where(size > 0.0, size, 1.0)[:, None]
+        dr[at_surface] -= (dr[at_surface] * normal).sum(axis=1)[:, None] * normal
+        length = np.sqrt((dr**2).sum(axis=1))
+        cap = o.shifting_max_over_l0 * self.dx
+        dr *= np.minimum(1.0, cap / np.where(length > 0.0, length, 1.0))[:, None]
+        pos[:nf] += dr
 
     def viscous_term(self, pos, vel, nbrs) -> np.ndarray:
         if self.options.viscosity == "sbv":
@@ -177,7 +214,7 @@ class Simulation:
 
         # number density and free surface (Eq. 8)
         nd = fk.number_density(pos_star, lists.near, self.re_n)
-        role = fk.ppe_roles(part.kind, nd, self.n0_n, o.beta)
+        role = self.roles(pos_star, nd, lists.near)
         source = self.ppe_source(pos_star, vel_star, lists.near, nd, dt)
         t0 = lap("operators", t0)
 
@@ -205,6 +242,9 @@ class Simulation:
         vel_new, pos_new = vel_star, pos_star
         vel_new[:nf] += correction
         pos_new[:nf] += dt * correction
+        if o.shifting == "lind":
+            # after the correction, from the corrected positions, with this step's surface flags
+            self.shift(pos_new, vel_new, role == ROLE_DIRICHLET, dt)
         t0 = lap("operators", t0)
 
         part.pos, part.vel, part.p = pos_new, vel_new, p
