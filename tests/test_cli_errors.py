@@ -119,10 +119,17 @@ def test_collapsing_dt_stops_with_the_criterion_and_what_to_try(case_file, tmp_p
     assert "a smaller nu" in line and not out.exists()
 
 
-def test_snapshots_record_their_output_time_and_snapshot_0_its_density(finished):
+def test_snapshots_record_their_output_time_and_snapshot_0_its_density(finished, tmp_path):
     particles, _ = ra.open_run(finished)
     assert particles["time"].dtype == "float64"  # seconds, not dates in 1970
-    assert list(particles["output_time"].values) == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04, 0.05], abs=0)
+    # output times that dt = 1 ms does not divide: the snapshots fall at the first step after them
+    path = tmp_path / "offbeat.toml"
+    path.write_text(CASE.replace("output_interval = 0.01", "output_interval = 0.0125"))
+    assert main(["run", str(path), "--out", str(tmp_path / "run")]) == 0
+    offbeat, _ = ra.open_run(tmp_path / "run")
+    exact = {"rel": 0, "abs": 1e-12}
+    assert list(offbeat["output_time"].values) == pytest.approx([0.0, 0.0125, 0.025, 0.0375, 0.05], **exact)
+    assert list(offbeat["time"].values) == pytest.approx([0.0, 0.013, 0.025, 0.038, 0.05], **exact)
     first = particles.isel(time=0)
     fluid = particles["kind"].values == 0
     # a still tank at t = 0: the interior sits on the lattice (n = n0 > 0), the top row is surface
@@ -141,3 +148,4 @@ def test_report_of_a_bad_vv_archive_is_one_line(tmp_path, content):
     result = subprocess.run([sys.executable, "-m", "mpsval.cli", "report", str(tmp_path)], capture_output=True,
                             text=True, check=False)
     assert result.returncode == 1 and result.stderr.count("\n") == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "is not a readable V&V archive" in result.stderr, result.stderr  # not "unexpected ..."

@@ -4,8 +4,10 @@ complete before the fault is still there bitwise, a resume that fails before its
 snapshot leaves the trusted content (ra.trusted_digest) unchanged, and the resumed archive equals
 the uninterrupted one. No tolerance anywhere: a resumed run is bitwise the same run."""
 
+import contextlib
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -136,7 +138,7 @@ def test_no_usable_checkpoint_is_one_line_and_changes_nothing(stopped_run, capsy
         path.write_bytes(path.read_bytes()[:100])
     assert main(resume_argv(stopped_run)) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no usable checkpoint" in err[0]
+    assert len(err) == 1 and err[0].startswith("mpsval run: cannot resume:") and "no usable checkpoint" in err[0], err
     assert ra.trusted_digest(stopped_run) == digest
 
 
@@ -225,35 +227,137 @@ def test_signal_stops_with_interrupted_and_a_live_run_is_readable(case_file, ref
     assert_equals(out, reference)
 
 
+def kill_9_when(process, run_dir, ready, floor: int) -> None:
+    """kill -9 once ready(complete snapshots) holds, watching on the way that the archive never
+    trusts fewer than ``floor`` snapshots (a resume must not lower the count to its checkpoint's)."""
+    deadline = time.monotonic() + 60
+    while True:
+        assert process.poll() is None, "the run ended before the kill"
+        assert time.monotonic() < deadline, "the kill never came"
+        try:
+            held = ra.archive_counts(run_dir)["snapshots"]
+        except (ra.ArchiveError, FileNotFoundError):  # not created yet
+            held = None
+        if held is not None:
+            assert held >= floor, f"the archive fell from {floor} to {held} complete snapshots"
+            if ready(held):
+                break
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    assert process.wait() == -signal.SIGKILL
+
+
 @pytest.mark.slow
 def test_kill_9_during_a_run_and_during_its_resumes(case_file, reference, tmp_path, capsys):
-    # kills at random moments (seeded): some land before the first snapshot, some in a resume's
-    # replay (before its first new snapshot: the digest must not change), some after it
+    # kills at random points of the progress (seeded), never of the wall clock: in the run after a
+    # snapshot that its checkpoints do not cover, in a resume as soon as it runs (in its replay of
+    # the snapshots past its checkpoint: the digest must not change), and in a resume after new
+    # snapshots
     rng = random.Random(11)
     out = tmp_path / "run"
-    argv = run_argv(case_file, out)
-    for attempt in range(4):
-        if (out / ra.PARTICLES).exists() and ra.archive_counts(out)["snapshots"] > 0:
-            before, digest = read_all(out), ra.trusted_digest(out)
-            count = ra.archive_counts(out)["snapshots"]
-            argv = resume_argv(out)
-        else:
-            import shutil
-            shutil.rmtree(out, ignore_errors=True)
-            before, digest, count = {}, None, 0
+    count, before, digest = 0, {}, None
+    for attempt, stage in enumerate(["run", "replay", "resume"]):
+        argv = run_argv(case_file, out) if stage == "run" else resume_argv(out)
         process = subprocess.Popen(subprocess_command(argv), env=ENV, stdout=subprocess.DEVNULL,
                                    stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(1.0, 5.0))
-        process.send_signal(signal.SIGKILL)
-        process.wait()
-        if not (out / ra.PARTICLES).exists():
-            continue
+        if stage == "replay":
+            def ready(held, pid=process.pid):
+                return running_pid(out) == pid
+        else:  # 1 to 4 snapshots past the newest checkpoint (every 5), then 1 to 8 new ones
+            target = rng.choice([6, 7, 8, 9, 11, 12, 13, 14]) if stage == "run" else count + rng.randint(1, 8)
+
+            def ready(held, target=target):
+                return held >= target
+        kill_9_when(process, out, ready, count)
         assert_prefix_kept(out, before)
-        if ra.archive_counts(out)["snapshots"] == count and digest is not None:
+        if digest is not None and ra.archive_counts(out)["snapshots"] == count:
             assert ra.trusted_digest(out) == digest, f"attempt {attempt}: killed before a new snapshot"
-        if process.returncode == -signal.SIGKILL and ra.archive_counts(out)["snapshots"] < 31:
-            assert main(["info", str(out)]) == 0
-            assert "interrupted (the writer" in capsys.readouterr().out
-    final = resume_argv(out) if (out / ra.PARTICLES).exists() else run_argv(case_file, out)
-    assert main(final) in (0, 2)  # 2: the last kill came after the run completed
+        assert main(["info", str(out)]) == 0
+        assert "interrupted (the writer" in capsys.readouterr().out
+        before, digest, count = read_all(out), ra.trusted_digest(out), ra.archive_counts(out)["snapshots"]
+    assert main(resume_argv(out)) == 0
     assert_equals(out, reference)
+
+
+@contextlib.contextmanager
+def tmpfs(path, size: str):
+    """A tmpfs of ``size`` mounted on path (skips when not root or mount fails); always unmounted."""
+    if os.geteuid() != 0:
+        pytest.skip("a real full disk needs a tmpfs mount, which needs root")
+    path.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True,
+                             text=True, check=False)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    try:
+        yield lambda options: subprocess.run(["mount", "-o", f"remount,{options}", str(path)], check=True)
+    finally:
+        if subprocess.run(["umount", str(path)], check=False).returncode != 0:
+            subprocess.run(["umount", "-l", str(path)], check=False)
+
+
+def files_of(run_dir) -> dict:
+    return {path: path.read_bytes() for path in sorted(run_dir.rglob("*")) if path.is_file()}
+
+
+@pytest.mark.parametrize("size", ["160k", "380k"])
+def test_full_disk_keeps_the_snapshots_fails_and_resumes_once_freed(case_file, reference, tmp_path, capsys, size):
+    # a real full disk: 160 KiB hold 1 snapshot, 380 KiB 10 and their checkpoints. Without the
+    # space check before each snapshot, 160 KiB ran out in HDF5's sync and left probes.nc
+    # unreadable, 380 KiB in the checkpoint after snapshot 10
+    disk = tmp_path / "disk"
+    with tmpfs(disk, size) as remount:
+        out = disk / "run"
+        # a subprocess: the files HDF5 fails to close stay open until its process ends
+        result = subprocess.run(subprocess_command(run_argv(case_file, out)), env=ENV, capture_output=True, text=True,
+                                check=False)
+        err = result.stderr.strip().splitlines()
+        assert result.returncode == 1 and len(err) == 1, result.stderr
+        assert "No space left on device" in err[0] and "free disk space" in err[0] and str(out) in err[0]
+        assert ra.read_run_json(out)["status"] == "failed"
+        assert not list(out.rglob("*.part"))  # no partial file holding on to the space
+        kept = ra.archive_counts(out)["snapshots"]
+        assert 0 < kept < 31
+        assert_prefix_kept(out, {name: values[:kept] for name, values in reference.items()
+                                 if name.startswith("particles.")})
+        digest = ra.trusted_digest(out)
+        assert main(resume_argv(out)) == 1  # still full: the resume changes nothing
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "No space left on device" in err[0] and ra.trusted_digest(out) == digest, err
+        remount("size=4m")
+        assert main(resume_argv(out)) == 0
+        assert_equals(out, reference)
+        assert ra.read_run_json(out)["status"] == "complete"
+
+
+def test_a_file_that_does_not_fit_leaves_no_partial_copy(tmp_path):
+    disk = tmp_path / "disk"
+    with tmpfs(disk, "64k"):
+        with pytest.raises(OSError, match="No space left on device"):
+            ra._write_atomically(disk / "state.npz", bytes(100_000))
+        assert list(disk.iterdir()) == []
+
+
+def test_resume_on_a_read_only_file_system_is_one_line_and_changes_nothing(stopped_run, tmp_path, capsys):
+    disk = tmp_path / "disk"
+    with tmpfs(disk, "4m") as remount:
+        out = disk / "run"
+        shutil.copytree(stopped_run, out)
+        remount("ro")
+        files = files_of(out)
+        assert main(resume_argv(out)) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "Read-only file system" in err[0] and "resume a copy" in err[0], err
+        assert files_of(out) == files
+        assert main(["info", str(out)]) == 0  # readers need no write access
+
+
+def test_status_is_written_in_place_when_the_disk_has_no_room_for_a_copy(tmp_path, monkeypatch):
+    ra.write_run_json(tmp_path, "running", {"pid": 1})
+
+    def no_room(path, data):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(ra, "_write_atomically", no_room)
+    ra.write_run_json(tmp_path, "failed", {"error": "disk full"})
+    assert ra.read_run_json(tmp_path) | {"provenance": None} == {"status": "failed", "pid": 1, "error": "disk full",
+                                                                  "provenance": None}

@@ -17,6 +17,12 @@ What readers trust (:func:`trusted_digest` hashes exactly this): case.toml, the 
 files and of their groups, the static variables, the first ``mpsval_last_complete_snapshot``
 records of particles.nc and the first ``mpsval_complete_records`` records of probes.nc.
 
+A full disk: a snapshot is written only when the file system has room for twice its
+uncompressed size and HDF5's metadata (HDF5 running out of space in a sync can leave a file it
+cannot read back), else the run stops with ENOSPC and the files as they were; a partial
+checkpoint is removed, and run.json's status is rewritten in its own blocks when there is no room
+for a copy.
+
 A resumed run (from a checkpoint that may be older than the archive) recomputes the snapshots
 the archive already holds without writing them, so nothing readers trust changes until it
 completes its first new snapshot.
@@ -30,6 +36,7 @@ only one through run.lock, and mpsval's readers wait on snapshot.lock for a snap
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import hashlib
 import io
@@ -57,6 +64,10 @@ STATISTICS = "step_statistics"
 TIME_UNITS = "seconds since 1970-01-01 00:00:00"
 TIME_COMMENT = "simulated time since the start of the run; the epoch is nominal"
 KEEP_CHECKPOINTS = 2
+#: bytes per particle of a snapshot, uncompressed: positions, velocities, p and n (float32), the flag
+SNAPSHOT_BYTES_PER_PARTICLE = 4 * (2 * 3 + 2) + 1
+#: room kept free beyond twice a snapshot for HDF5's metadata (chunk index, heaps) written with it
+HDF5_METADATA_MARGIN = 64 * 1024
 #: what a checkpoint must hold to be resumed from (besides the Simulation state)
 CHECKPOINT_COUNTS = ("snapshots", "records", "next_output")
 
@@ -81,11 +92,28 @@ def _time_variable(dataset):
 
 def _write_atomically(path: Path, data: bytes) -> None:
     partial = path.with_name(path.name + ".part")
-    with open(partial, "wb") as handle:
-        handle.write(data)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(partial, path)
+    try:
+        with open(partial, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(partial, path)
+    except OSError:
+        with contextlib.suppress(OSError):  # a partial file would only hold on to the space
+            partial.unlink()
+        raise
+
+
+def _write_in_place(path: Path, data: bytes) -> None:
+    """Overwrites a file in the blocks it already has (a full disk has none to give to a copy);
+    not atomic: a crash during it leaves a file that readers report as unreadable."""
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        os.pwrite(fd, data, 0)
+        os.ftruncate(fd, len(data))
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def axis_names(dim: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -220,11 +248,32 @@ class RunWriter:
             self.records += len(self.probe_rows)
             self.probe_rows = []
             return
+        self._require_space()
         with snapshot_lock(self.run_dir, exclusive=True):
-            self._open()
-            self._write_snapshot(k, output_time)
-            self._flush_probes()
-            self._mark_complete()
+            try:
+                self._open()
+                self._write_snapshot(k, output_time)
+                self._flush_probes()
+                self._mark_complete()
+            except RuntimeError as error:  # netCDF4's name for HDF5's write errors, ENOSPC among them
+                raise write_error(self.run_dir, error, self._space_needed()) from error
+
+    def _snapshot_bytes(self) -> int:
+        """An upper bound of what the next snapshot adds: its fields and probe rows uncompressed."""
+        row = 8 * (7 + 2 * len(self.sim.probes.names))
+        return self.sim.particles.n * SNAPSHOT_BYTES_PER_PARTICLE + len(self.probe_rows) * row
+
+    def _space_needed(self) -> int:
+        return 2 * self._snapshot_bytes() + HDF5_METADATA_MARGIN
+
+    def _require_space(self) -> None:
+        """ENOSPC before a snapshot for which the file system lacks room: HDF5 running out of
+        space in the middle of a sync can leave a file it cannot read back (seen on a full tmpfs:
+        the probes' time variable became unreadable), so the run stops while the files are whole."""
+        free, needed = free_bytes(self.run_dir), self._space_needed()
+        if free is not None and free < needed:
+            raise OSError(errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} ({free / 1024:.0f} KiB free, a snapshot "
+                                        f"needs {needed / 1024:.0f} KiB with its margin)")
 
     def _write_snapshot(self, k: int, output_time: float) -> None:
         sim, part, ds = self.sim, self.sim.particles, self.particles
@@ -289,6 +338,24 @@ class RunWriter:
                 dataset.close()
 
 
+def free_bytes(run_dir: Path) -> int | None:
+    """The room left to an unprivileged writer on run_dir's file system (None when unknown)."""
+    try:
+        stat = os.statvfs(run_dir)
+    except OSError:
+        return None
+    return stat.f_bavail * stat.f_frsize
+
+
+def write_error(run_dir: Path, error: RuntimeError, needed: int) -> OSError:
+    """The OSError behind a failed netCDF write ("NetCDF: HDF error" says no more): ENOSPC when the
+    file system has less room left than ``needed``, else EIO."""
+    free = free_bytes(run_dir)
+    if free is not None and free < needed:
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    return OSError(errno.EIO, f"{os.strerror(errno.EIO)} writing the netCDF files ({error})")
+
+
 def newest_checkpoint(run_dir: Path, at_most_snapshots: int | None = None) -> tuple[dict, list[str]]:
     """The newest readable checkpoint of a run (a dict of arrays and counts) that the archive
     covers (no more than ``at_most_snapshots`` snapshots), and the ones skipped with why."""
@@ -333,7 +400,14 @@ def write_run_json(run_dir: Path, status: str, extra: dict | None = None) -> Non
         record = {"provenance": provenance(), **({"replaced": str(error)} if exists else {})}
     record["status"] = status
     record.update(extra or {})
-    _write_atomically(Path(run_dir) / RUN, (json.dumps(record, indent=2, sort_keys=True) + "\n").encode())
+    path, data = Path(run_dir) / RUN, (json.dumps(record, indent=2, sort_keys=True) + "\n").encode()
+    try:
+        _write_atomically(path, data)
+    except OSError as error:
+        # a full disk has no room for the copy, but still for the status in run.json's own blocks
+        if error.errno not in (errno.ENOSPC, errno.EDQUOT) or not path.is_file():
+            raise
+        _write_in_place(path, data)
 
 
 def holder() -> dict:
@@ -356,7 +430,8 @@ class RunLock:
         try:
             self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as error:
-            raise ArchiveError(f"cannot lock {run_dir} for writing: {error.strerror or error}") from error
+            raise ArchiveError(f"cannot lock {run_dir} for writing: {error.strerror or error}; resume a copy of it "
+                               "in a writable place (mpsval run --resume --out COPY)") from error
         deadline = wallclock.monotonic() + self.RETRY_SECONDS
         while True:
             try:
