@@ -5,7 +5,7 @@
     mpsval info RUN_DIR                                              provenance and summary of a run
     mpsval export-vtk RUN_DIR [--every K]                            ParaView .vtp files + .pvd index
     mpsval plot RUN_DIR [--snapshot K ...]                           gauge pressures and snapshots as PNG
-    mpsval vv [--profile quick|full] [--out DIR] [--data-dir DIR]   the V&V campaign + summary
+    mpsval vv [--profile quick|full] [--out DIR] [--data-dir DIR] [--strict]   the V&V campaign + summary
     mpsval report VV_DIR                                             rebuild summary and plots
 """
 
@@ -32,7 +32,18 @@ def command_vv(args: argparse.Namespace) -> int:
 
     if args.data_dir is not None and not args.data_dir.is_dir():
         raise UsageError(f"data directory {args.data_dir} does not exist")
-    campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True))
+    path = campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True),
+                        data_dir=args.data_dir)
+    from mpsval.io.vv_archive import read_vv_archive
+
+    failures = campaign.strict_failures(read_vv_archive(path))
+    if failures:
+        print(f"{len(failures)} gated check(s) not met for operators or cases that a preset uses"
+              + ("" if args.strict else " (reported; --strict makes them fail the run)") + ":", flush=True)
+        for line in failures:
+            print(f"  {line}", flush=True)
+    if args.strict and failures:
+        raise Failure(f"--strict: {len(failures)} gated check(s) not met (listed above and in {path.parent / 'summary.md'})")
     return 0
 
 
@@ -284,14 +295,20 @@ def parser() -> argparse.ArgumentParser:
     _add_run_commands(commands)
 
     vv = commands.add_parser("vv", help="run the V&V campaign and write its archive, summary and plots",
-                             description="Operator verification: consistency ratios, convergence study and "
-                                         "momentum invariants, written to DIR/vv.nc, DIR/summary.md, DIR/plots/.")
+                             description="Operator verification (consistency ratios, convergence study, "
+                                         "momentum invariants) and validation of the built-in cases against "
+                                         "experiment for every preset, written to DIR/vv.nc, DIR/summary.md, "
+                                         "DIR/plots/.")
     vv.add_argument("--profile", choices=sorted(PROFILES), default="quick",
-                    help="campaign size (default: quick, about a minute on 2 cores)")
+                    help="campaign size (default: quick, every validation case coarse: about 6 minutes on 2 "
+                         "cores; full: the paper's resolution and one other, hours)")
+    vv.add_argument("--strict", action="store_true",
+                    help="exit 1 when a gated check misses for an operator or a case that a preset uses "
+                         "(default: report them and exit 0)")
     vv.add_argument("--out", type=Path, default=Path("reports/vv"), help="output directory (default: reports/vv)")
     vv.add_argument("--data-dir", type=Path, default=default_data_dir(),
-                    help="reference data (default: $MPSVAL_DATA or ../shared/data; not used by the operator "
-                         "verification yet)")
+                    help="reference data of the validation (default: $MPSVAL_DATA or ../shared/data; without "
+                         "it the series it holds are recorded as 'no reference series')")
     vv.set_defaults(handler=command_vv)
 
     report = commands.add_parser("report", help="rebuild summary and plots from an existing V&V archive",

@@ -1,7 +1,7 @@
 """The V&V archive of mpsval (DESIGN §4).
 
 The V&V archive is one netCDF4 file whose groups are xarray Datasets: ``/convergence`` and
-``/conservation`` now, ``/validation/<case>`` and ``/experiment/<case>`` later. Writers hand over
+``/conservation``, ``/validation/<case>`` and ``/experiment/<case>`` (mpsval.vv.validation). Writers hand over
 a mapping of group paths to Datasets, so a new group needs no change here. Root attributes carry
 the provenance (CF-1.11 and ACDD-1.3 global attributes) and the campaign profile.
 """
@@ -30,7 +30,7 @@ def write_vv_archive(path: str | os.PathLike, groups: Mapping[str, xr.Dataset], 
     root = xr.Dataset(attrs=global_attributes(
         "mpsval V&V archive",
         "Verification of the discrete MPS operators of Gotoh & Khayyer (2008): convergence, lattice "
-        "consistency ratios and momentum conservation",
+        "consistency ratios and momentum conservation; validation of the built-in cases against experiment",
         {"profile": profile, "campaign_options": dict(options)}))
     tree = xr.DataTree.from_dict({"/": root, **{f"/{name.strip('/')}": ds for name, ds in groups.items()}})
     partial = path.with_name(path.name + ".part")

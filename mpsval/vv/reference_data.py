@@ -104,3 +104,184 @@ def envelope(series: list[Series], T) -> tuple[np.ndarray, np.ndarray, np.ndarra
         low = np.where(count > 0, np.nanmin(np.where(np.isfinite(values), values, np.inf), axis=0), np.nan)
         high = np.where(count > 0, np.nanmax(np.where(np.isfinite(values), values, -np.inf), axis=0), np.nan)
     return low, high, count
+
+
+# --- reference series in the CSV format of DESIGN §5 ---------------------------------------------
+
+#: header keys every reference CSV must carry (DESIGN §5)
+REQUIRED_KEYS = ("source", "citation", "licence", "normalisation", "digitised")
+#: reference facts shipped with the package (numbers the paper quotes, each file with its citation)
+SHIPPED_DIRECTORY = Path(__file__).resolve().parent / "data"
+
+
+class ReferenceDataError(ValueError):
+    """A reference file that does not follow its format."""
+
+
+@dataclass(frozen=True)
+class ReferenceSeries:
+    """Two named columns with units and the metadata of their header.
+
+    ``names`` and ``units`` are the column names and units as the file's column line gives them
+    (``"t [s]"`` -> name ``t``, unit ``s``); ``meta`` holds the ``# key: value`` header lines."""
+
+    name: str
+    meta: dict[str, str]
+    names: tuple[str, str]
+    units: tuple[str, str]
+    x: np.ndarray
+    y: np.ndarray
+    path: str = ""
+
+    def at(self, x) -> np.ndarray:
+        """y interpolated linearly at x; NaN outside the series' range."""
+        return np.interp(x, self.x, self.y, left=np.nan, right=np.nan)
+
+
+def _name_and_unit(label: str) -> tuple[str, str]:
+    label = label.strip().strip('"').strip()
+    if label.endswith("]") and "[" in label:
+        name, _, unit = label[:-1].rpartition("[")
+        return name.strip(), unit.strip()
+    raise ReferenceDataError(f"column {label!r} names no unit (write it as 'name [unit]', '[-]' if dimensionless)")
+
+
+def read_reference_csv(path: str | os.PathLike, name: str | None = None) -> ReferenceSeries:
+    """Reads a reference CSV of DESIGN §5: ``# key: value`` header lines (at least source,
+    citation, licence, normalisation, digitised), then one line of two column labels
+    ``name [unit]``, then rows of two numbers separated by a comma. ReferenceDataError names the
+    file and the line of any departure."""
+    path = Path(path)
+    meta: dict[str, str] = {}
+    labels = None
+    rows = []
+    for number, line in enumerate(path.read_text(encoding="utf-8-sig").splitlines(), start=1):
+        text = line.strip()
+        if not text:
+            continue
+        if text.startswith("#"):
+            key, sep, value = text[1:].partition(":")
+            if sep and labels is None:
+                key = key.strip().lower()
+                meta[key] = f"{meta[key]} {value.strip()}" if key in meta else value.strip()
+            continue
+        fields = [f.strip() for f in text.split(",")]
+        if len(fields) != 2:
+            raise ReferenceDataError(f"{path}:{number}: expected two comma-separated columns, got {len(fields)}")
+        if labels is None:
+            labels = tuple(_name_and_unit(f) for f in fields)
+            continue
+        try:
+            rows.append([float(f) for f in fields])
+        except ValueError:
+            raise ReferenceDataError(f"{path}:{number}: not two numbers: {text!r}") from None
+    missing = [key for key in REQUIRED_KEYS if not meta.get(key)]
+    if missing:
+        raise ReferenceDataError(f"{path}: header lacks {', '.join(missing)} (DESIGN §5: # key: value lines)")
+    if labels is None or not rows:
+        raise ReferenceDataError(f"{path}: no column labels or no data rows")
+    data = np.array(rows, dtype=np.float64)
+    return ReferenceSeries(name or path.stem, meta, (labels[0][0], labels[1][0]), (labels[0][1], labels[1][1]),
+                           data[:, 0], data[:, 1], str(path))
+
+
+def shipped(name: str) -> ReferenceSeries:
+    """A reference file shipped in mpsval/vv/data (``name`` without .csv)."""
+    return read_reference_csv(SHIPPED_DIRECTORY / f"{name}.csv")
+
+
+def shipped_names() -> list[str]:
+    return sorted(p.stem for p in SHIPPED_DIRECTORY.glob("*.csv"))
+
+
+# --- Lobovsky et al. (2014), via TNL-SPH -----------------------------------------------------------
+
+LOBOVSKY = "tnl-sph_lobovsky2014"
+LOBOVSKY_CITATION = ("Lobovsky, L., Botia-Vera, E., Castellana, F., Mas-Soler, J., Souto-Iglesias, A. (2014) "
+                     "Experimental investigation of dynamic pressure loads during dam break. J. Fluids Struct. 48, "
+                     "407-434 (Figs. 16 and 18)")
+#: column height of the Lobovsky experiment, m (the series are normalised with it)
+LOBOVSKY_H = 0.3
+#: file suffix of each sensor (tnl-sph_lobovsky2014/README.md: _5 = sensor 1, _4 = 2, _3 = 2L, _2 = 3, _1 = 4)
+LOBOVSKY_PRESSURE_FILES = {"sensor1": 5, "sensor2": 4, "sensor2L": 3, "sensor3": 2, "sensor4": 1}
+#: water-level gauge positions, m from the upstream wall (same README)
+LOBOVSKY_LEVEL_GAUGES = {"H1": 0.300, "H2": 0.865, "H3": 1.114, "H4": 1.3625}
+
+
+def _require(directory: Path | None) -> Path:
+    directory = data_dir() if directory is None else Path(directory)
+    if directory is None:
+        raise FileNotFoundError("no reference-data directory: set MPSVAL_DATA or provide ../shared/data")
+    return directory
+
+
+def _dat(path: Path, name: str, names: tuple[str, str], units: tuple[str, str], meta: dict) -> ReferenceSeries:
+    first = path.read_text(encoding="utf-8").splitlines()[0].lstrip("# ").strip()
+    data = _columns(path)
+    return ReferenceSeries(name, {**meta, "file_header": first}, names, units, data[:, 0], data[:, 1], str(path))
+
+
+def lobovsky_pressure(directory: Path | None = None) -> dict[str, ReferenceSeries]:
+    """The 20 kHz pressure series of Lobovsky et al. (2014) Fig. 18, ONE repetition ("peak event 5",
+    not a mean over the repeated runs), in t* = t sqrt(g/H) and p* = p/(rho g H), H = 0.3 m:
+    sensors 1, 2, 2L, 3, 4 keyed ``sensor1`` ... Each file's own header (which names its sensor)
+    is checked against the README's file-to-sensor map."""
+    directory = _require(directory)
+    meta = {"source": f"{LOBOVSKY}/pressure (TNL-SPH, MIT; see its README)", "citation": LOBOVSKY_CITATION,
+            "licence": "original-data licence not stated; redistributed by TNL-SPH (MIT)",
+            "normalisation": "t* = t sqrt(g/H), p* = p/(rho g H), H = 0.3 m",
+            "digitised": "measured, 20 kHz; one repetition (peak event 5), not a mean of the repeated runs"}
+    out = {}
+    for sensor, suffix in LOBOVSKY_PRESSURE_FILES.items():
+        path = directory / LOBOVSKY / "pressure" / f"Fig18_peak_event_5_sensors_{suffix}.dat"
+        series = _dat(path, sensor, ("t*", "p*"), ("1", "1"), meta)
+        named = series.meta["file_header"].replace(" ", "")
+        if named.lower() != sensor.lower():
+            raise ReferenceDataError(f"{path}: header names {series.meta['file_header']!r}, the README maps it to {sensor}")
+        out[sensor] = series
+    return out
+
+
+def lobovsky_water_levels(directory: Path | None = None) -> dict[str, list[ReferenceSeries]]:
+    """Water levels of Lobovsky et al. (2014) Fig. 16 in t* = t sqrt(g/H) and h/H, keyed H1 ... H4;
+    each gauge has the files the data directory holds (``Fig16_WaterLevels_Hk_m.dat``, m a test
+    index; their headers say ETSIN 01 or 02). See :func:`lobovsky_time_origins` for the caveat."""
+    directory = _require(directory)
+    meta = {"source": f"{LOBOVSKY}/waterLevel (TNL-SPH, MIT; see its README)", "citation": LOBOVSKY_CITATION,
+            "licence": "original-data licence not stated; redistributed by TNL-SPH (MIT)",
+            "normalisation": "t* = t sqrt(g/H), h/H, H = 0.3 m",
+            "digitised": "as redistributed by TNL-SPH (uniform dt* = 0.019)"}
+    out: dict[str, list[ReferenceSeries]] = {}
+    for gauge in LOBOVSKY_LEVEL_GAUGES:
+        files = sorted((directory / LOBOVSKY / "waterLevel").glob(f"Fig16_WaterLevels_{gauge}_*.dat"))
+        out[gauge] = [_dat(p, f"{gauge}_{p.stem.rsplit('_', 1)[-1]}", ("t*", "h/H"), ("1", "1"), meta) for p in files]
+    return out
+
+
+def first_crossing(x: np.ndarray, y: np.ndarray, threshold: float) -> float:
+    """The first x at which y exceeds ``threshold`` (NaN if it never does)."""
+    above = np.flatnonzero(np.asarray(y) > threshold)
+    return float(np.asarray(x)[above[0]]) if above.size else math.nan
+
+
+def lobovsky_time_origins(directory: Path | None = None) -> dict[str, float]:
+    """The check of DESIGN §5: do the water-level and pressure series share a time origin?
+
+    Returns, in seconds: the arrival of the front at H2, H3, H4 (first h/H > 0.02, the earliest
+    file of each gauge), the impact at sensor 1 (first p* > 0.1), the front speeds between
+    consecutive gauges and from H4 to the wall (x = 1.61 m) those instants imply, and the bound
+    2 sqrt(g H) of the dam-break front speed (Ritter's solution). A speed H4 -> wall above the bound
+    means the two sets of series cannot share an origin."""
+    scale = math.sqrt(GRAVITY / LOBOVSKY_H)
+    levels = lobovsky_water_levels(directory)
+    arrival = {g: min(first_crossing(s.x, s.y, 0.02) for s in levels[g]) / scale for g in ("H2", "H3", "H4")}
+    sensor1 = lobovsky_pressure(directory)["sensor1"]
+    impact = first_crossing(sensor1.x, sensor1.y, 0.1) / scale
+    x = LOBOVSKY_LEVEL_GAUGES
+    out = {f"arrival_{g}": t for g, t in arrival.items()}
+    out["impact_sensor1"] = impact
+    out["speed_H2_H3"] = (x["H3"] - x["H2"]) / (arrival["H3"] - arrival["H2"])
+    out["speed_H3_H4"] = (x["H4"] - x["H3"]) / (arrival["H4"] - arrival["H3"])
+    out["speed_H4_wall"] = (1.61 - x["H4"]) / (impact - arrival["H4"])
+    out["ritter_bound"] = 2.0 * math.sqrt(GRAVITY * LOBOVSKY_H)
+    return out

@@ -37,6 +37,7 @@ def write_report(archive_path: Path, out: Path) -> Path:
     lines += _consistency(conv)
     lines += _convergence(conv, plot_names)
     lines += _conservation(cons)
+    lines += _validation(tree)
     path = Path(out) / SUMMARY_NAME
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -56,8 +57,8 @@ def _header(attrs: dict, archive_name: str) -> list[str]:
         f"- source: {attrs.get('source')}",
         (f"- created: {attrs.get('date_created')}, profile `{attrs.get('profile')}`, OpenMP threads "
         f"{attrs.get('omp_threads_used')} (of {attrs.get('omp_max_threads')})"),
-        (f"- archive: `{archive_name}` (groups `/convergence`, `/conservation`); this file and the plots "
-        f"are rebuilt from it by `mpsval report`"),
+        (f"- archive: `{archive_name}` (groups `/convergence`, `/conservation`, `/validation/<case>`, "
+        f"`/experiment/<case>`); this file and the plots are rebuilt from it by `mpsval report`"),
         f"- reference: {attrs.get('references')}", "",
     ]
 
@@ -228,3 +229,50 @@ def plot_convergence(conv: xr.Dataset, op: str, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+#: validation check flags (mpsval.vv.validation: NO_REFERENCE, REPORTED, MISSED, MET)
+VALIDATION_TEXT = {-2: "no reference series", -1: "reported", 0: "**MISSED**", 1: "met"}
+
+
+def _validation(tree) -> list[str]:
+    """One table per validation case: metric x preset x resolution with simulated, reference,
+    error and check; then the rules and the case's reference status."""
+    if "validation" not in tree:
+        return ["## Validation against experiment", "", "not run in this campaign.", ""]
+    lines = ["## Validation against experiment", "",
+             ("Each row: a metric of one preset at one resolution (dx). `met` / `**MISSED**`: a metric with a "
+              "target; `reported`: no target; `no reference series`: the reference is not available (never a "
+              "pass). Gated rows (`gate` = yes) are the targets the issues state; `mpsval vv --strict` fails "
+              "unless they are met."), ""]
+    for name, node in sorted(tree["validation"].children.items()):
+        ds = node.to_dataset()
+        lines += [f"### {name}", "", f"{ds.attrs.get('note', '')}. Reference status: "
+                  f"{ds.attrs.get('reference_status', '')}; t_end = {ds.attrs.get('t_end')} s.", ""]
+        if "experiment" in tree and name in tree["experiment"].children:
+            exp = tree["experiment"][name].attrs
+            for key in ("reason", "time_origin_check"):
+                if exp.get(key):
+                    lines += [f"- {key.replace('_', ' ')}: {exp[key]}"]
+            lines.append("")
+        runs = [[str(p), f"{float(r):g}", str(int(ds.steps.sel(preset=p, resolution=r))),
+                 _number(float(ds.wall_seconds.sel(preset=p, resolution=r)), ".1f"),
+                 str(ds.status.sel(preset=p, resolution=r).item())]
+                for r in ds.resolution.values for p in ds.preset.values]
+        lines += _table(["preset", "dx (m)", "steps", "wall (s)", "status"], runs) + [""]
+        rows = []
+        for k, metric in enumerate(ds.metric.values):
+            for r, dx in enumerate(ds.resolution.values):
+                for m, preset in enumerate(ds.preset.values):
+                    rows.append([f"`{metric}`", str(preset), f"{float(dx):g}",
+                                 _number(float(ds.simulated.values[k, m, r]), ".4g"),
+                                 _number(float(ds.reference.values[k, m, r]), ".4g"),
+                                 _number(float(ds.error.values[k, m, r]), "+.3g"),
+                                 "yes" if int(ds.gated.values[k, m, r]) else "",
+                                 VALIDATION_TEXT[int(ds.check.values[k, m, r])]])
+        lines += _table(["metric", "preset", "dx (m)", "simulated", "reference", "error", "gate", "check"], rows)
+        lines += ["", "Rules:", ""]
+        lines += [f"- `{metric}` [{ds.unit.values[k]}]: {ds.rule.values[k]} (reference: {ds.reference_source.values[k]})"
+                  for k, metric in enumerate(ds.metric.values)]
+        lines.append("")
+    return lines
