@@ -51,7 +51,7 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/python -m pytest
 
-# the quick profile (about a minute on 2 cores) keeps a fresh-clone `make vv` well under 10 minutes
+# the quick profile: operator verification and every validation case at a coarse resolution
 vv: $(STAMP)
 	$(BIN)/mpsval vv --profile quick --out reports/vv
 
