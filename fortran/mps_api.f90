@@ -13,7 +13,7 @@ module mps_api
   use mps_ppe, only: source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
                      defined_role_unknown => role_unknown, defined_role_dirichlet => role_dirichlet, &
                      defined_role_excluded => role_excluded
-  use mps_boundary, only: ppe_role, ppe_role_counted, collision, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
+  use mps_boundary, only: ppe_role, ppe_role_counted, collision, neumann_wall_term, solid_pressure, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
                           defined_kind_dummy => kind_dummy
   use mps_kinds, only: defined_info_ok => info_ok, defined_info_bad_dim => info_bad_dim, &
                        defined_info_bad_radius => info_bad_radius, defined_info_nonfinite => info_nonfinite, &
@@ -31,7 +31,8 @@ module mps_api
             api_count_laplacian_matrix, api_fill_laplacian_matrix, api_threads, api_set_threads, &
             api_collision, api_lattice_inverse_distance_sum, &
             api_viscous_sbv_normalised, api_number_density_rate_normalised, api_gradient_cmps_corrected, &
-            api_lattice_neighbour_count, api_neighbour_count, api_concentration_gradient, api_ppe_roles_counted
+            api_lattice_neighbour_count, api_neighbour_count, api_concentration_gradient, api_ppe_roles_counted, &
+            api_neumann_wall_term, api_solid_pressure
 
 contains
 
@@ -322,6 +323,29 @@ contains
     integer(c_int64_t), intent(out) :: info
     call concentration_gradient(dim, n, pos, nnz, offsets, indices, re, n0, grad, info)
   end subroutine api_concentration_gradient
+
+  !> Known part of the Eq. 6 rows of fluid particles from their solid neighbours (Neumann walls).
+  subroutine api_neumann_wall_term(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, n0, lambda, &
+                                   term, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, nnz
+    real(c_double), intent(in) :: pos(dim, n), gravity(dim), rho, re, n0, lambda
+    integer(c_int64_t), intent(in) :: particle_kind(n), offsets(0:n), indices(nnz)
+    real(c_double), intent(out) :: term(n)
+    integer(c_int64_t), intent(out) :: info
+    call neumann_wall_term(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, n0, lambda, term, info)
+  end subroutine api_neumann_wall_term
+
+  !> Solid-particle pressure by hydrostatic extrapolation from the fluid neighbours.
+  subroutine api_solid_pressure(dim, n, pos, p, particle_kind, gravity, rho, nnz, offsets, indices, re, p_out, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, nnz
+    real(c_double), intent(in) :: pos(dim, n), p(n), gravity(dim), rho, re
+    integer(c_int64_t), intent(in) :: particle_kind(n), offsets(0:n), indices(nnz)
+    real(c_double), intent(out) :: p_out(n)
+    integer(c_int64_t), intent(out) :: info
+    call solid_pressure(dim, n, pos, p, particle_kind, gravity, rho, nnz, offsets, indices, re, p_out, info)
+  end subroutine api_solid_pressure
 
   !> Count pass of the Eq. 6 PPE matrix assembly (row offsets over the unknowns).
   subroutine api_count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)

@@ -2,13 +2,15 @@
 module mps_boundary
   use mps_kinds, only: dp, i8, info_ok, info_coincident
   use mps_ppe, only: role_unknown, role_dirichlet, role_excluded
+  use mps_weight, only: weight
+  use mps_operators, only: pair_in_support
   implicit none
   private
 
   !> particle kinds, as stored in the run archive
   integer(i8), parameter, public :: kind_fluid = 0_i8, kind_wall = 1_i8, kind_dummy = 2_i8
 
-  public :: ppe_role, ppe_role_counted, collision
+  public :: ppe_role, ppe_role_counted, collision, neumann_wall_term, solid_pressure
 
 contains
 
@@ -80,5 +82,75 @@ contains
     end do
     !$omp end parallel do
   end subroutine collision
+
+  !> Neumann wall treatment (issue 12; not in Gotoh & Khayyer 2008): wall and dummy particles
+  !> leave the PPE and each solid neighbour j of a fluid row i contributes the known difference
+  !> p_j - p_i = rho g . (r_j - r_i) of a hydrostatic wall layer (dp/dn = rho g . n at a fixed wall)
+  !> to the Eq. 6 row: term_i = 2 Ds/(n0 lambda) sum_{j solid} w_ij rho g . (r_j - r_i), to be
+  !> subtracted from the right-hand side of row i (0 for solid particles).
+  subroutine neumann_wall_term(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, n0, lambda, &
+                               term, info)
+    integer(i8), intent(in) :: dim, n, nnz
+    real(dp), intent(in) :: pos(dim, n), gravity(dim), rho, re, n0, lambda
+    integer(i8), intent(in) :: particle_kind(n), offsets(0:n), indices(nnz)
+    real(dp), intent(out) :: term(n)
+    integer(i8), intent(out) :: info
+    integer(i8) :: i, k, j
+    real(dp) :: rij(dim), r, acc
+    logical :: inside
+
+    info = info_ok
+    !$omp parallel do schedule(static) private(k, j, rij, r, acc, inside) reduction(max:info)
+    do i = 1_i8, n
+      acc = 0.0_dp
+      if (particle_kind(i) == kind_fluid) then
+        do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+          j = indices(k) + 1_i8
+          if (particle_kind(j) == kind_fluid) cycle
+          call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
+          if (inside) acc = acc + weight(r, re) * rho * sum(gravity * rij)
+        end do
+      end if
+      term(i) = 2.0_dp * real(dim, dp) / (n0 * lambda) * acc
+    end do
+    !$omp end parallel do
+  end subroutine neumann_wall_term
+
+  !> Pressure of the solid (wall and dummy) particles by hydrostatic extrapolation from the
+  !> fluid: p_i = sum_{j fluid} w_ij (p_j + rho g . (r_i - r_j)) / sum_{j fluid} w_ij (0 without a
+  !> fluid neighbour), exact for a hydrostatic field; fluid particles keep p_i.
+  subroutine solid_pressure(dim, n, pos, p, particle_kind, gravity, rho, nnz, offsets, indices, re, p_out, info)
+    integer(i8), intent(in) :: dim, n, nnz
+    real(dp), intent(in) :: pos(dim, n), p(n), gravity(dim), rho, re
+    integer(i8), intent(in) :: particle_kind(n), offsets(0:n), indices(nnz)
+    real(dp), intent(out) :: p_out(n)
+    integer(i8), intent(out) :: info
+    integer(i8) :: i, k, j
+    real(dp) :: rij(dim), r, w, total, acc
+    logical :: inside
+
+    info = info_ok
+    !$omp parallel do schedule(static) private(k, j, rij, r, w, total, acc, inside) reduction(max:info)
+    do i = 1_i8, n
+      if (particle_kind(i) == kind_fluid) then
+        p_out(i) = p(i)
+        cycle
+      end if
+      total = 0.0_dp
+      acc = 0.0_dp
+      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+        j = indices(k) + 1_i8
+        if (particle_kind(j) /= kind_fluid) cycle
+        call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
+        if (.not. inside) cycle
+        w = weight(r, re)
+        total = total + w
+        acc = acc + w * (p(j) - rho * sum(gravity * rij))
+      end do
+      p_out(i) = 0.0_dp
+      if (total > 0.0_dp) p_out(i) = acc / total
+    end do
+    !$omp end parallel do
+  end subroutine solid_pressure
 
 end module mps_boundary

@@ -27,7 +27,8 @@ module mps_operators
 
   public :: number_density, gradient_standard, gradient_cmps, gradient_cmps_corrected, &
             laplacian_scalar, laplacian_vector, viscous_sbv, viscous_sbv_normalised, &
-            number_density_rate, number_density_rate_normalised, neighbour_count, concentration_gradient
+            number_density_rate, number_density_rate_normalised, neighbour_count, concentration_gradient, &
+            pair_in_support
 
 contains
 

@@ -86,3 +86,16 @@ def test_concentration_gradient_matches_its_twin(setup):
     cloud, nbrs, re, n0, _ = setup
     args = (cloud["pos"], nbrs, re, n0)
     assert_close(fk.concentration_gradient(*args), ref.concentration_gradient(*args))
+
+
+@pytest.mark.parametrize("name", ["neumann_wall_term", "solid_pressure"])
+def test_neumann_wall_kernels_match_their_twins(setup, name):
+    cloud, nbrs, re, n0, _ = setup
+    gravity = np.zeros(cloud["dim"])
+    gravity[-1] = -9.81
+    gravity[0] = 1.5  # a tilted gravity exercises every component
+    if name == "neumann_wall_term":
+        args = (cloud["pos"], cloud["kind"], gravity, 1000.0, nbrs, re, n0, 1.3)
+    else:
+        args = (cloud["pos"], cloud["p"], cloud["kind"], gravity, 1000.0, nbrs, re)
+    assert_close(getattr(fk, name)(*args), getattr(ref, name)(*args))

@@ -315,6 +315,36 @@ def concentration_gradient(pos, nbrs: Neighbours, re, n0) -> np.ndarray:
     return grad.T
 
 
+def _gravity(gravity, dim) -> np.ndarray:
+    gravity = float_array("gravity", np.ascontiguousarray(gravity, dtype=np.float64), (dim,))
+    if not np.isfinite(gravity).all():
+        raise ValueError("gravity must be finite")
+    return gravity
+
+
+def neumann_wall_term(pos, particle_kind, gravity, rho, nbrs: Neighbours, re, n0, lam) -> np.ndarray:
+    """Known part 2Ds/(n0 lambda) sum_{j solid} w_ij rho g.(r_j - r_i) of every fluid row of the Eq. 6
+    PPE when walls and dummies leave it (Neumann walls, see mps_boundary); 0 at solid particles."""
+    pos, re = _operator_inputs(pos, nbrs, re)
+    n, dim = pos.shape
+    term, info = _api.api_neumann_wall_term(pos=pos.T, particle_kind=_kinds(particle_kind, n),
+                                            gravity=_gravity(gravity, dim), rho=positive("rho", rho), re=re,
+                                            n0=positive("n0", n0), **{"lambda": positive("lam", lam)}, **_csr(nbrs))
+    _check_info("neumann_wall_term", info)
+    return term
+
+
+def solid_pressure(pos, p, particle_kind, gravity, rho, nbrs: Neighbours, re) -> np.ndarray:
+    """p with the wall and dummy entries replaced by the w-weighted hydrostatic extrapolation
+    sum_j w_ij (p_j + rho g.(r_i - r_j)) / sum_j w_ij over their fluid neighbours (see mps_boundary)."""
+    pos, re = _operator_inputs(pos, nbrs, re)
+    n, dim = pos.shape
+    out, info = _api.api_solid_pressure(pos=pos.T, p=float_array("p", p, (n,)), particle_kind=_kinds(particle_kind, n),
+                                        gravity=_gravity(gravity, dim), rho=positive("rho", rho), re=re, **_csr(nbrs))
+    _check_info("solid_pressure", info)
+    return out
+
+
 def collision(pos, u, particle_kind, nbrs: Neighbours, distance, restitution) -> np.ndarray:
     """Velocity changes of the collision model of the original MPS codes (see mps_boundary)."""
     distance = positive("distance", distance)

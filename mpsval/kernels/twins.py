@@ -208,6 +208,25 @@ def concentration_gradient(pos, nbrs: Neighbours, re, n0) -> np.ndarray:
     return pos.shape[1] / n0 * _sum_rows(len(pos), i, (weight(r, re) / r**2)[:, None] * rij)
 
 
+def neumann_wall_term(pos, particle_kind, gravity, rho, nbrs: Neighbours, re, n0, lam) -> np.ndarray:
+    """2Ds/(n0 lambda) sum_{j solid} w_ij rho g.(r_j - r_i) for fluid i, 0 for solid i."""
+    i, j, rij, r = _pairs(pos, nbrs, re)
+    keep = (particle_kind[i] == KIND_FLUID) & (particle_kind[j] != KIND_FLUID)
+    values = weight(r[keep], re) * rho * (rij[keep] @ np.asarray(gravity))
+    return 2.0 * pos.shape[1] / (n0 * lam) * _sum_rows(len(pos), i[keep], values)
+
+
+def solid_pressure(pos, p, particle_kind, gravity, rho, nbrs: Neighbours, re) -> np.ndarray:
+    """solid i: sum_{j fluid} w_ij (p_j - rho g.(r_j - r_i)) / sum w_ij (0 without fluid); fluid i: p_i."""
+    i, j, rij, r = _pairs(pos, nbrs, re)
+    keep = (particle_kind[i] != KIND_FLUID) & (particle_kind[j] == KIND_FLUID)
+    w = weight(r[keep], re)
+    total = _sum_rows(len(pos), i[keep], w)
+    acc = _sum_rows(len(pos), i[keep], w * (p[j[keep]] - rho * (rij[keep] @ np.asarray(gravity))))
+    extrapolated = np.where(total > 0.0, acc / np.where(total > 0.0, total, 1.0), 0.0)
+    return np.where(particle_kind == KIND_FLUID, p, extrapolated)
+
+
 def collision(pos, u, particle_kind, nbrs: Neighbours, distance, restitution) -> np.ndarray:
     """du_i = -share (1 + e) v_n e_ij over approaching j with r_ij < distance; share 1/2 between
     fluid particles, 1 against fixed ones; only fluid particles move."""

@@ -38,6 +38,13 @@ CHOICES: dict[str, tuple[str, ...]] = {
     # component along the surface normal -grad C/|grad C| removed at free-surface particles and
     # |dr| capped at shifting_max_over_l0 l0 (see Simulation.shift)
     "shifting": ("none", "lind"),
+    # ppe: wall particles are PPE unknowns and dummy particles take no part in the gradient (the
+    # paper's codes). neumann: walls and dummies leave the PPE; each solid neighbour j of a fluid
+    # row contributes the known difference p_j - p_i = rho g.(r_j - r_i) (dp/dn = rho g.n at a fixed
+    # wall), and after the solve every solid particle gets the w-weighted hydrostatic extrapolation
+    # of its fluid neighbours' pressure (within re_lap) and joins the pressure gradient (issue-12
+    # diagnosis: removes the +12-16 % bias of the wall particle nearest a gauge)
+    "wall_pressure": ("ppe", "neumann"),
     "ppe_solver": ("direct", "cg", "amg"),
 }
 
@@ -135,6 +142,9 @@ class MethodOptions:
       interpolate them by a Taylor expansion): the shift is at most A l0 |u| dt |grad C|, a small
       fraction of the step's own displacement |u| dt wherever the lattice is nearly regular, and the
       velocity error it leaves, |dr| |grad u|, is below the error of the operators themselves.
+    - wall_pressure = "ppe": the paper's wall treatment; "neumann" (see CHOICES) is not part of any
+      preset yet: on the still tank it brings the wall particle nearest the gauge within 2 %, but
+      it was measured on the dam breaks only part-way (issue 12 diagnosis).
 
     Presets and the stabilisers each still needs (measured on the built-in hydrostatic tank,
     issue 12): every preset keeps the collision model, because without it particles close in on
@@ -182,6 +192,7 @@ class MethodOptions:
     shifting: str = "none"
     shifting_coefficient: float = 2.0
     shifting_max_over_l0: float = 0.2
+    wall_pressure: str = "ppe"
 
     def __post_init__(self):
         for name, allowed in CHOICES.items():

@@ -22,7 +22,7 @@ import numpy as np
 from mpsval.cases import ON_LEAVE, Case, build
 from mpsval.cases.geometry import Particles, wall_layers
 from mpsval.kernels import compiled as fk
-from mpsval.kernels.constants import ROLE_DIRICHLET, ROLE_UNKNOWN
+from mpsval.kernels.constants import KIND_FLUID, ROLE_DIRICHLET, ROLE_EXCLUDED, ROLE_UNKNOWN
 from mpsval.method import ppe
 from mpsval.method.neighbours import NeighbourCache
 from mpsval.method.options import MethodOptions, OptionError, method_options, ppe_source_sign
@@ -134,8 +134,12 @@ class Simulation:
         o, kind = self.options, self.particles.kind
         if o.free_surface == "number-density-and-count":
             count = fk.neighbour_count(pos, nbrs, self.re_n)
-            return fk.ppe_roles_counted(kind, nd, self.n0_n, o.beta, count, self.count0_n, o.free_surface_count_ratio)
-        return fk.ppe_roles(kind, nd, self.n0_n, o.beta)
+            role = fk.ppe_roles_counted(kind, nd, self.n0_n, o.beta, count, self.count0_n, o.free_surface_count_ratio)
+        else:
+            role = fk.ppe_roles(kind, nd, self.n0_n, o.beta)
+        if o.wall_pressure == "neumann":  # solids leave the PPE (Neumann walls)
+            role[kind != KIND_FLUID] = ROLE_EXCLUDED
+        return role
 
     def shift(self, pos, vel, surface, dt) -> None:
         """Particle shifting of Lind et al. (2012) with the MPS kernel, in place on the fluid rows of
@@ -222,9 +226,13 @@ class Simulation:
         p_known = np.zeros(part.n)
         matrix, dirichlet_term = fk.laplacian_matrix(pos_star, role, p_known, lists.wide, self.re_lap, self.n0_lap, self.lam)
         unknown = role == ROLE_UNKNOWN
+        rhs = source[unknown] - dirichlet_term
+        if o.wall_pressure == "neumann":
+            rhs -= fk.neumann_wall_term(pos_star, part.kind, self.gravity, self.case.rho, lists.wide, self.re_lap,
+                                        self.n0_lap, self.lam)[unknown]
         t0 = lap("ppe_assembly", t0)
         try:
-            solution = ppe.solve(matrix, source[unknown] - dirichlet_term, o.ppe_solver, o.ppe_tolerance,
+            solution = ppe.solve(matrix, rhs, o.ppe_solver, o.ppe_tolerance,
                                  o.ppe_max_iterations, guess=part.p[unknown],
                                  compressibility_shift=self.case.rho * o.compressibility / dt**2,
                                  reuse=(self.hierarchy, np.flatnonzero(unknown)))
@@ -237,7 +245,14 @@ class Simulation:
             np.maximum(p, 0.0, out=p)
 
         # correction (Eq. 21 with Eq. 4 or Eq. 14)
-        grad = self.pressure_gradient(pos_star[:npr], p[:npr], lists.pressure)
+        if o.wall_pressure == "neumann":
+            # solids get the hydrostatic extrapolation of the fluid pressure and join the gradient
+            p = fk.solid_pressure(pos_star, p, part.kind, self.gravity, self.case.rho, lists.wide, self.re_lap)
+            if o.clip_negative_pressure:
+                np.maximum(p, 0.0, out=p)
+            grad = self.pressure_gradient(pos_star, p, lists.near)
+        else:
+            grad = self.pressure_gradient(pos_star[:npr], p[:npr], lists.pressure)
         correction = -dt / self.case.rho * grad[:nf]
         vel_new, pos_new = vel_star, pos_star
         vel_new[:nf] += correction
