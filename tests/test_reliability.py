@@ -209,14 +209,19 @@ def test_signal_stops_with_interrupted_and_a_live_run_is_readable(case_file, ref
     process = subprocess.Popen(subprocess_command(run_argv(case_file, out)), env=ENV, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
     wait_for_snapshots(out, 3, process)
-    # the live run: mpsval's readers and plain xarray open it while it writes
-    assert main(["info", str(out)]) == 0
-    assert f"running (pid {process.pid}" in capsys.readouterr().out
-    assert main(["export-vtk", str(out), "--out", str(tmp_path / "vtk")]) == 0
-    with xr.open_dataset(out / ra.PARTICLES, decode_times=False) as live:
-        assert live.attrs[ra.LAST_COMPLETE] >= 3
-    before = read_all(out)
-    process.send_signal(signum)
+    # Holding the readers' shared snapshot lock keeps the writer from completing another
+    # snapshot, so the run cannot end before the signal however slow these reads are (on a busy
+    # machine they outlasted the rest of the run); mpsval's readers share the lock.
+    with ra.snapshot_lock(out, exclusive=False):
+        # the live run: mpsval's readers and plain xarray open it while it writes
+        assert main(["info", str(out)]) == 0
+        assert f"running (pid {process.pid}" in capsys.readouterr().out
+        assert main(["export-vtk", str(out), "--out", str(tmp_path / "vtk")]) == 0
+        with xr.open_dataset(out / ra.PARTICLES, decode_times=False) as live:
+            assert live.attrs[ra.LAST_COMPLETE] >= 3
+        before = read_all(out)
+        assert process.poll() is None, "the run ended before the signal"
+        process.send_signal(signum)
     assert process.wait(timeout=60) == 128 + signum
     err = process.stderr.read().strip().splitlines()
     name = signal.Signals(signum).name
