@@ -13,14 +13,15 @@ import subprocess
 import sys
 import time
 
+import netCDF4
 import numpy as np
 import pytest
 import xarray as xr
-from test_run_archive import SMALL_CASE
+from test_run_archive import SMALL_CASE, failing_step
 
 from mpsval.cli import main
 from mpsval.io import run_archive as ra
-from mpsval.method.step import Simulation, SimulationError
+from mpsval.method.step import Simulation
 
 # the coarse still-water tank of the archive tests (332 particles, t_end 0.3 s, dt 1 ms)
 CASE = SMALL_CASE
@@ -75,16 +76,6 @@ def assert_equals(run_dir, reference: dict) -> None:
         np.testing.assert_array_equal(after[name], values, err_msg=name)
 
 
-def failing_step(fail_at):
-    original = Simulation.step
-
-    def step(self):
-        if self.step_index + 1 == fail_at:
-            raise SimulationError("injected failure", self.step_index + 1, self.time)
-        return original(self)
-    return step
-
-
 @pytest.fixture
 def stopped_run(case_file, tmp_path, monkeypatch):
     """A run stopped at step 138: 14 complete snapshots (t = 0 .. 0.13) and checkpoints at 5 and 10."""
@@ -94,6 +85,20 @@ def stopped_run(case_file, tmp_path, monkeypatch):
         assert main(run_argv(case_file, out)) == 1
     assert ra.archive_counts(out)["snapshots"] == 14
     return out
+
+
+def test_resume_rewrites_probe_rows_counted_complete_past_the_last_snapshot(stopped_run, reference):
+    # catches: a resume trusting probe rows that the probes' complete count puts past the last
+    # complete snapshot. A kill -9 between (or inside) the two syncs of a snapshot can leave that
+    # count on disk without the rows' data; seen in the kill -9 test: ten rows of fill values
+    # kept as complete records. Emulated here: the count is moved one snapshot (10 steps) ahead
+    # over rows holding only fill values; the resumed archive must equal the uninterrupted run.
+    records = ra.archive_counts(stopped_run)["records"]
+    with netCDF4.Dataset(stopped_run / ra.PROBES, "a") as probes:
+        probes["time"][records:records + 10] = netCDF4.default_fillvals["f8"]
+        probes.setncattr(ra.COMPLETE_RECORDS, records + 10)
+    assert main(resume_argv(stopped_run)) == 0
+    assert_equals(stopped_run, reference)
 
 
 def test_resume_that_fails_before_its_first_new_snapshot_changes_nothing(stopped_run, reference, monkeypatch,

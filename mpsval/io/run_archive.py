@@ -138,12 +138,14 @@ class RunWriter:
         self.pending_attributes = dict(pending_attributes or {})
         if resume is None:
             self.snapshots = self.records = 0
-            self.trusted_snapshots = self.trusted_records = 0
+            self.trusted_snapshots = 0
             self._create(attributes)
         else:
             self.snapshots = int(resume["snapshots"])
             self.records = int(resume["records"])
-            self.trusted_snapshots, self.trusted_records = trusted
+            # only the snapshot count: probe rows past the last complete snapshot are rewritten
+            # (see _flush_probes)
+            self.trusted_snapshots = trusted[0]
 
     def _open(self) -> None:
         """Opens the archive for appending: only when the first new snapshot is written, so
@@ -295,10 +297,12 @@ class RunWriter:
                                 stats.n_free_surface, int(self.sim.inactive.sum()), mean, nearest))
 
     def _flush_probes(self) -> None:
-        # rows below the trusted count were written by the run this one resumes
-        already = min(len(self.probe_rows), max(0, self.trusted_records - self.records))
-        rows = self.probe_rows[already:]
-        first = self.records + already
+        # Every row since the last complete snapshot is written, also when the probes' complete
+        # count is already past it (a run killed between the two syncs of _mark_complete): the
+        # resumed rows are bitwise the same, and a kill -9 inside probes.sync() can leave that
+        # count on disk without the rows' data (seen: fill values kept as complete records).
+        rows = self.probe_rows
+        first = self.records
         last = first + len(rows)
         self.records, self.probe_rows = last, []
         if not rows:
@@ -319,7 +323,7 @@ class RunWriter:
         self.probes.sync()
         self.particles.setncattr(LAST_COMPLETE, self.snapshots)
         self.particles.sync()
-        self.trusted_snapshots, self.trusted_records = self.snapshots, self.records
+        self.trusted_snapshots = self.snapshots
 
     def checkpoint(self, schedule_next_time: float) -> Path:
         """Full float64 state after the last snapshot; the two newest are kept."""
