@@ -32,8 +32,9 @@ def command_vv(args: argparse.Namespace) -> int:
 
     if args.data_dir is not None and not args.data_dir.is_dir():
         raise UsageError(f"data directory {args.data_dir} does not exist")
+    workers = campaign.Workers(args.scheduler, args.workers, args.threads)
     path = campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True),
-                        data_dir=args.data_dir)
+                        data_dir=args.data_dir, workers=workers)
     from mpsval.io.vv_archive import read_vv_archive
 
     failures = campaign.strict_failures(read_vv_archive(path))
@@ -309,6 +310,14 @@ def parser() -> argparse.ArgumentParser:
     vv.add_argument("--data-dir", type=Path, default=default_data_dir(),
                     help="reference data of the validation (default: $MPSVAL_DATA or ../shared/data; without "
                          "it the series it holds are recorded as 'no reference series')")
+    vv.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run the campaign's runs on this Dask scheduler (e.g. tcp://host:8786, started with "
+                         "`dask scheduler`, workers with `dask worker ADDRESS`; --out must be on a file system "
+                         "they share); default: a LocalCluster on this machine")
+    vv.add_argument("--workers", type=positive_int, metavar="N",
+                    help="worker processes of the LocalCluster (default: one per core)")
+    vv.add_argument("--threads", type=positive_int, metavar="N",
+                    help="OpenMP threads per run (default: cores // workers, at least 1)")
     vv.set_defaults(handler=command_vv)
 
     report = commands.add_parser("report", help="rebuild summary and plots from an existing V&V archive",

@@ -93,12 +93,13 @@ def test_validation_cases_are_folders_with_a_readme():
 
 @pytest.mark.parametrize("name,dx", [("dam-break-hu-kashiwagi", 0.03), ("dam-break-lobovsky", 0.05),
                                      ("surge-front", 0.0365), ("hydrostatic", 0.04)])
-def test_each_case_runs_a_few_steps_into_its_groups(name, dx):
+def test_each_case_runs_a_few_steps_into_its_groups(name, dx, tmp_path):
     groups = validation.run_case(name, validation.CaseRuns((dx,), 1.0, max_steps=4), ("cmps",), "test", None,
-                                 log=lambda line: None)
+                                 tmp_path, log=lambda line: None)
     ds = groups[f"validation/{name}"]
     assert ds.simulated.shape == (len(validation.SPECS[name].rules), 1, 1)
-    assert int(ds.steps.item()) == 4 and ds.status.item() == "ok"
+    assert int(ds.steps.item()) == 4 and ds.status.item() == "complete"
+    assert (tmp_path / ds.task_archive.item()).is_file()
     assert (ds.rule.values != "").all()
     if name in ("dam-break-lobovsky", "surge-front"):
         # no data directory given: recorded as such, never a pass
@@ -160,9 +161,9 @@ def test_presets_using_an_operator():
 
 # --- archive groups, report and --strict --------------------------------------------------------------
 
-def _planted(miss: bool) -> dict[str, xr.Dataset]:
+def _planted(miss: bool, campaign_dir) -> dict[str, xr.Dataset]:
     groups = validation.run_case("hydrostatic", validation.CaseRuns((0.04,), 1.0, max_steps=3), ("mps",), "test",
-                                 None, log=lambda line: None)
+                                 None, campaign_dir, log=lambda line: None)
     ds = groups["validation/hydrostatic"]
     ds["gated"][:] = 0
     ds["check"][:] = validation.REPORTED
@@ -184,7 +185,7 @@ def _archive_with(vv_run, tmp_path, groups, used_by="") -> tuple:
 
 def test_validation_groups_round_trip_and_reach_the_report(vv_run, tmp_path):
     groups = validation.run_case("dam-break-hu-kashiwagi", validation.CaseRuns((0.03,), 1.0, max_steps=3),
-                                 ("mps", "cmps"), "test", None, log=lambda line: None)
+                                 ("mps", "cmps"), "test", None, tmp_path / "runs", log=lambda line: None)
     out, path = _archive_with(vv_run, tmp_path, groups)
     tree = read_vv_archive(path)
     for name, ds in groups.items():
@@ -201,7 +202,7 @@ def test_validation_groups_round_trip_and_reach_the_report(vv_run, tmp_path):
 def test_strict_exits_non_zero_on_a_planted_miss(vv_run, tmp_path, monkeypatch, capsys):
     for miss, strict_code in ((True, 1), (False, 0)):
         shutil.rmtree(tmp_path / "vv", ignore_errors=True)
-        _, path = _archive_with(vv_run, tmp_path, _planted(miss))
+        _, path = _archive_with(vv_run, tmp_path, _planted(miss, tmp_path / "runs"))
         failures = campaign.strict_failures(read_vv_archive(path))
         assert len(failures) == (1 if miss else 0), failures
         monkeypatch.setattr(campaign, "run", lambda *args, path=path, **kwargs: path)

@@ -4,6 +4,8 @@ CF-1.11 / ACDD-1.3 global attributes built from them."""
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
+import importlib
 import json
 import platform
 import subprocess
@@ -73,3 +75,24 @@ def global_attributes(title: str, summary: str, extra: Mapping[str, Any] | None 
         is_plain = isinstance(value, (str, int, float)) and not isinstance(value, bool)
         attrs[key] = value if is_plain else json.dumps(value, sort_keys=True)
     return attrs
+
+
+#: the code that decides what a simulation computes: the method, the kernels and the case builder
+#: (the case definitions themselves enter a run's key through the resolved case file)
+_SOLVER_PACKAGES = ("method", "kernels", "cases")
+
+
+def solver_fingerprint() -> str:
+    """SHA-256 over the solver's source: the Python modules of mpsval.method, mpsval.kernels and
+    mpsval.cases and the Fortran sources (fortran/*.f90 of the source tree, or the compiled
+    extension when the sources are not installed). The V&V campaign reuses a run only when this,
+    the version, the case and the options are unchanged; edits to the V&V layer, the report or the
+    docs keep finished runs valid."""
+    package = Path(__file__).resolve().parents[1]
+    files = sorted(f for name in _SOLVER_PACKAGES for f in (package / name).glob("*.py"))
+    fortran = sorted((REPOSITORY / "fortran").glob("*.f90"))
+    files += fortran or [Path(importlib.import_module("mpsval._kernels").__file__)]
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()

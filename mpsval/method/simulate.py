@@ -20,12 +20,15 @@ class Snapshot:
     p: np.ndarray
     number_density: np.ndarray
     free_surface: np.ndarray
+    active: np.ndarray  # False for a fluid particle taken out of the flow (on_leave = deactivate)
 
 
 def snapshot(sim: Simulation) -> Snapshot:
     part = sim.particles
+    active = np.ones(part.n, dtype=bool)
+    active[:sim.particles.n_fluid] = ~sim.inactive
     return Snapshot(sim.step_index, sim.time, part.pos.copy(), part.vel.copy(), part.p.copy(),
-                    sim.number_density.copy(), sim.free_surface.copy())
+                    sim.number_density.copy(), sim.free_surface.copy(), active)
 
 
 @dataclass
@@ -41,6 +44,7 @@ class SimulationResult:
     times: np.ndarray
     pressure: np.ndarray  # (steps, stations), rule mean-within-radius
     pressure_nearest_wall: np.ndarray
+    nearest_wall: np.ndarray  # index of the wall particle nearest each gauge
     snapshots: list[Snapshot]
     stats: list[StepStats]
 
@@ -96,5 +100,6 @@ def simulate(case: Case, method: str | MethodOptions | None = None, dx: float | 
     shape = (len(recorder.times), len(sim.probes.names))  # explicit: a case may have no gauge
     return SimulationResult(case, opts, dx, sim.particles.kind.copy(), sim.particles.ids.copy(), sim.probes.names,
                             np.array(recorder.times), np.array(recorder.pressure, dtype=np.float64).reshape(shape),
-                            np.array(recorder.nearest, dtype=np.float64).reshape(shape), recorder.snapshots,
+                            np.array(recorder.nearest, dtype=np.float64).reshape(shape),
+                            sim.probes.nearest_wall.copy(), recorder.snapshots,
                             recorder.stats)

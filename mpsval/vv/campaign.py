@@ -2,21 +2,36 @@
 
 One run computes the consistency ratios, the convergence study and the momentum invariants, runs
 the validation cases (:mod:`mpsval.vv.validation`) for every preset at the profile's
-resolutions, writes them as the groups of one V&V archive (``vv.nc``) and builds the summary and
-plots from that archive alone (:mod:`mpsval.vv.report`), so `mpsval report` can rebuild them later.
+resolutions, writes them as the groups of one V&V archive (``vv.nc``) and builds the report from
+that archive alone (:mod:`mpsval.vv.report`), so `mpsval report` can rebuild it later.
+
+The validation runs are independent tasks (:mod:`mpsval.vv.tasks`) on Dask: a LocalCluster of
+worker processes, or an existing scheduler (``--scheduler``; the campaign directory must then be
+on a file system the workers share). Each task writes its own archive under ``runs/`` and a task
+whose archive is there with the same key is reused, so an interrupted campaign resumes and a
+finished one reruns nothing. A failed task is reported with its one-line error; the campaign goes
+on. Workers x OpenMP threads per task <= cores, with passive waiting (the spinning default made
+two threads slower than one on a busy machine).
 :func:`strict_failures` lists, from the archive, the gated checks that fail for an operator or a
 case that a preset uses (``mpsval vv --strict``).
 """
 
 from __future__ import annotations
 
+import logging
+import math
+import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import dask
 import numpy as np
 import xarray as xr
+from distributed import Client, LocalCluster, as_completed
+from tqdm import tqdm
 
 from mpsval.io import vv_archive as archive
 from mpsval.method.options import PRESETS, MethodOptions
@@ -24,6 +39,7 @@ from mpsval.vv import convergence as cv
 from mpsval.vv import report
 from mpsval.vv import validation as val
 from mpsval.vv.conservation import conservation
+from mpsval.vv.tasks import Task, TaskOutcome
 from mpsval.vv.validation import CaseRuns
 
 ARCHIVE_NAME = "vv.nc"
@@ -45,20 +61,21 @@ class Profile:
 
 #: surge-front column width L (mpsval/cases/surge-front)
 _L = 0.146
-#: quick: every case coarse (the whole campaign about 6 minutes on 2 cores, see the issue 13 note);
-#: full: the paper's resolution (Hu & Kashiwagi dx = 4 mm) and one coarser, the other cases at two
-#: resolutions each (hours on 2 cores)
+#: quick: every case coarse, the Hu-Kashiwagi, Lobovsky and hydrostatic cases at three resolutions in
+#: ratio 1.5 for the Grid Convergence Index (issue 14); full: the same three cases at three
+#: resolutions down to the paper's (Hu & Kashiwagi dx = 4 mm) and the Lobovsky runs of issue 12
+#: (dx = 5 mm), the surge front at two. Wall times: the closing notes of issues 13 and 14.
 QUICK_VALIDATION = {
-    "dam-break-hu-kashiwagi": CaseRuns((0.01,), 0.9),
-    "dam-break-lobovsky": CaseRuns((0.02,), 1.2),
+    "dam-break-hu-kashiwagi": CaseRuns((0.015, 0.01, 0.0066), 0.9),
+    "dam-break-lobovsky": CaseRuns((0.03, 0.02, 0.0133), 1.2),
     "surge-front": CaseRuns((_L / 10,), 0.4),
-    "hydrostatic": CaseRuns((0.01,), 1.0),
+    "hydrostatic": CaseRuns((0.015, 0.01, 0.0066), 1.0),
 }
 FULL_VALIDATION = {
-    "dam-break-hu-kashiwagi": CaseRuns((0.004, 0.008), 0.9),
-    "dam-break-lobovsky": CaseRuns((0.005, 0.01), 1.2),
+    "dam-break-hu-kashiwagi": CaseRuns((0.009, 0.006, 0.004), 0.9),
+    "dam-break-lobovsky": CaseRuns((0.01125, 0.0075, 0.005), 1.2),
     "surge-front": CaseRuns((_L / 20, _L / 40), 0.4),
-    "hydrostatic": CaseRuns((0.01, 0.005), 2.0),
+    "hydrostatic": CaseRuns((0.01, 0.0066, 0.0044), 2.0),
 }
 
 #: per_side values are 2^a 3^b (b <= 1), so that the lattice spacing 3/N is a binary fraction
@@ -99,32 +116,123 @@ def strict_failures(tree: xr.DataTree) -> list[str]:
     return lines
 
 
-def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_dir: Path | None = None) -> Path:
-    """Runs the campaign, writes ``out/vv.nc``, then the summary and plots; returns the archive.
+@dataclass(frozen=True)
+class Workers:
+    """Where the campaign's tasks run: ``scheduler`` an address ("tcp://host:8786") or None for a
+    LocalCluster of ``processes`` worker processes (None: one per core); ``threads`` OpenMP threads
+    per task (None: cores // workers, at least 1)."""
+
+    scheduler: str | None = None
+    processes: int | None = None
+    threads: int | None = None
+
+    def local_sizes(self) -> tuple[int, int]:
+        cores = os.cpu_count() or 1
+        processes = self.processes or cores
+        return processes, self.threads or max(1, cores // processes)
+
+
+def _cost(task: Task) -> float:
+    """Relative cost, to start the longest runs first: particles x steps ~ t_end / dx^3 in 2-D."""
+    return task.t_end / task.dx ** 3
+
+
+def _one_line(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return f"failed: {type(error).__name__}: {text[0] if text else ''}"
+
+
+def run_tasks(tasks: list[Task], campaign_dir: Path, workers: Workers = Workers(),
+              log: Callable[[str], None] = print, meanwhile: Callable[[], object] | None = None,
+              ) -> tuple[dict[Task, TaskOutcome], object]:
+    """Runs the tasks on Dask, and ``meanwhile()`` here while they run; returns each task's outcome
+    (a task that raised is "failed: ..." with its one-line error) and what ``meanwhile`` returned.
+    One progress bar with done / running / failed / reused counts (a log line per finished task
+    when stderr is not a terminal)."""
+    if not tasks:
+        return {}, meanwhile() if meanwhile else None
+    processes, threads = workers.local_sizes()
+    environment = {"distributed.nanny.pre-spawn-environ.OMP_NUM_THREADS": threads,
+                   "distributed.nanny.pre-spawn-environ.OMP_WAIT_POLICY": "passive"}
+    with dask.config.set(environment):
+        if workers.scheduler:
+            cluster, client = None, Client(workers.scheduler)
+        else:
+            cluster = LocalCluster(n_workers=processes, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+            client = Client(cluster)
+    log(f"  {len(tasks)} runs on {workers.scheduler or f'a LocalCluster of {processes} worker processes'}, "
+        f"{threads} OpenMP thread(s) each")
+    outcomes: dict[Task, TaskOutcome] = {}
+    failed = reused = 0
+    bar = None
+    try:
+        futures = {client.submit(val.execute, task, Path(campaign_dir), threads, pure=False, priority=_cost(task),
+                                 key=f"{task.case}/{task.preset}/dx={task.dx:g}"): task for task in tasks}
+        other = meanwhile() if meanwhile else None
+        bar = tqdm(total=len(tasks), unit="run", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+        for future in as_completed(futures):
+            task = futures[future]
+            try:
+                outcome = future.result()
+            except Exception as error:  # any error of one run is that run's result, not the campaign's
+                outcome = TaskOutcome(task, _one_line(error), math.nan, False)
+            outcomes[task] = outcome
+            failed += outcome.status.startswith("failed")
+            reused += outcome.reused
+            running = sum(len(keys) for keys in client.processing().values())
+            bar.set_postfix_str(f"done {len(outcomes)}, running {running}, failed {failed}, reused {reused}",
+                                refresh=False)
+            bar.update(1)
+            if bar.disable:
+                log(f"  [{len(outcomes)}/{len(tasks)}] {task.case} {task.preset} dx = {task.dx:g} m: {outcome.status}"
+                    + (" (reused)" if outcome.reused else f", {outcome.wall_seconds:.1f} s"))
+    finally:
+        if bar is not None:
+            bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return outcomes, other
+
+
+def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_dir: Path | None = None,
+        workers: Workers = Workers()) -> Path:
+    """Runs the campaign, writes ``out/vv.nc``, then the report; returns the archive.
     ``data_dir`` holds the experimental series (None: the validation records "no reference series"
     where it needs them)."""
     start = time.perf_counter()
-    log(f"mpsval vv --profile {profile.name}: consistency ratios")
-    ratios = cv.consistency(sorted(profile.per_side), profile.re_over_l0)
-    log("convergence study")
-    errors = cv.convergence(cv.Levels(profile.per_side), profile.re_over_l0,
-                            log=lambda line: log(f"  {time.perf_counter() - start:6.1f} s  {line}"))
-    log("momentum invariants")
-    conv = cv.assess(xr.merge([errors, ratios]))
-    conv["used_by_presets"] = ("operator", [", ".join(p for p in presets_using(str(conv.option.sel(operator=op).item()))
-                                                      if p in profile.presets) for op in conv.operator.values],
-                               {"long_name": "presets of the campaign that use the operator (mpsval vv --strict)"})
-    groups = {"convergence": conv, "conservation": conservation(profile.cloud_particles)}
-    if profile.validation:
-        log(f"validation against experiment: {', '.join(profile.validation)} ({', '.join(profile.presets)}); "
-            f"reference data {data_dir}")
-        groups.update(val.run_all(profile.validation, profile.presets, profile.name, data_dir,
-                                  log=lambda line: log(f"  {time.perf_counter() - start:6.1f} s {line}")))
+    out = Path(out)
+
+    def stamp(line: str) -> None:
+        log(f"  {time.perf_counter() - start:6.1f} s  {line}")
+
+    def verification() -> dict[str, xr.Dataset]:
+        log(f"mpsval vv --profile {profile.name}: consistency ratios")
+        ratios = cv.consistency(sorted(profile.per_side), profile.re_over_l0)
+        log("convergence study")
+        errors = cv.convergence(cv.Levels(profile.per_side), profile.re_over_l0, log=stamp)
+        log("momentum invariants")
+        conv = cv.assess(xr.merge([errors, ratios]))
+        conv["used_by_presets"] = ("operator", [", ".join(p for p in presets_using(str(conv.option.sel(operator=op)
+                                                                                         .item()))
+                                                          if p in profile.presets) for op in conv.operator.values],
+                                   {"long_name": "presets of the campaign that use the operator (mpsval vv --strict)"})
+        return {"convergence": conv, "conservation": conservation(profile.cloud_particles)}
+
+    validation = profile.validation or {}
+    if validation:
+        log(f"validation against experiment: {', '.join(validation)} ({', '.join(profile.presets)}); reference data "
+            f"{data_dir}; the runs start now and the verification runs here meanwhile")
+    tasks = [t for name, runs in validation.items() for t in val.tasks_of(name, runs, profile.presets)]
+    outcomes, groups = run_tasks(tasks, out, workers, log=stamp, meanwhile=verification)
+    for name, runs in validation.items():
+        groups.update(val.assemble_case(name, runs, profile.presets, profile.name, data_dir, out, outcomes))
     options = {key: _plain(value) for key, value in asdict(profile).items()}
     options["data_dir"] = str(data_dir)
-    path = archive.write_vv_archive(Path(out) / ARCHIVE_NAME, groups, profile.name, options)
-    report.write_report(path, Path(out))
-    log(f"wrote {path} and {Path(out) / report.SUMMARY_NAME} in {time.perf_counter() - start:.0f} s")
+    path = archive.write_vv_archive(out / ARCHIVE_NAME, groups, profile.name, options)
+    report.write_report(path, out)
+    log(f"wrote {path} and the report in {out} in {time.perf_counter() - start:.0f} s")
     return path
 
 

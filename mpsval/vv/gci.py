@@ -48,6 +48,9 @@ import xarray as xr
 
 #: issue 14: refinement ratio at least 1.5 (Celik et al. 2008 ask for more than 1.3)
 MIN_REFINEMENT_RATIO = 1.5
+#: relative slack of that check, so that spacings chosen in ratio 1.5 pass when their quotient
+#: rounds below it (0.009 / 0.006 = 1.4999999999999998 in binary floating point)
+RATIO_ROUNDING = 1e-12
 #: Celik et al. (2008), Eq. 5: the GCI safety factor for three grids (Roache)
 SAFETY_FACTOR = 1.25
 #: the iteration stops when two iterates of p differ by at most this (p is of order 1)
@@ -131,7 +134,7 @@ def grid_convergence_index(h: tuple[float, float, float], phi: tuple[float, floa
         raise ValueError(f"resolutions must be 0 < h1 < h2 < h3 (fine to coarse), got {h1:g}, {h2:g}, {h3:g}")
     r21, r32 = h2 / h1, h3 / h2
     for name, ratio in (("r21 = h2/h1", r21), ("r32 = h3/h2", r32)):
-        if ratio < min_ratio:
+        if ratio < min_ratio * (1.0 - RATIO_ROUNDING):
             raise ValueError(f"refinement ratio {name} = {ratio:.4g} is below {min_ratio:g}: "
                              f"a GCI study needs each ratio >= {min_ratio:g} (issue 14)")
     eps21, eps32 = phi2 - phi1, phi3 - phi2

@@ -1,6 +1,8 @@
-"""Validation against experiment (issue 13): the built-in validation cases run through simulate()
-(the one time loop), their metrics, each with its rule, and the ``/validation/<case>`` and
-``/experiment/<case>`` groups of the V&V archive (DESIGN §4).
+"""Validation against experiment (issue 13): the built-in validation cases, their metrics, each
+with its rule, and the ``/validation/<case>``, ``/experiment/<case>`` and
+``/solution_verification/<case>`` groups of the V&V archive (DESIGN §4). Each run is a task
+(mpsval.vv.tasks) with its own archive; the metrics are computed from those archives, so a finished
+run is read, not repeated.
 
 Every metric row holds the simulated value, the reference, the error (simulated - reference) and a
 check: ``met`` / ``missed`` for a metric with a target, ``reported`` for one without, and ``no
@@ -17,9 +19,8 @@ window mean, RMS difference) are defined here.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +28,9 @@ import xarray as xr
 
 from mpsval.cases import Case
 from mpsval.cases.builtin import builtin_case
-from mpsval.method.simulate import SimulationResult, simulate
-from mpsval.method.step import SimulationError
-from mpsval.vv import metrics
+from mpsval.vv import gci, metrics
 from mpsval.vv import reference_data as ref
+from mpsval.vv.tasks import RunRecord, Task, TaskOutcome, run_task
 
 GRAVITY = 9.81
 #: check flag values of a metric row
@@ -190,18 +190,17 @@ def equal(s: float, r: float) -> bool:
 
 # --- the cases ------------------------------------------------------------------------------------
 
-@dataclass
-class Recorder:
-    """Per-step measurements a case needs beyond the gauge pressures (progress observer of simulate())."""
+@dataclass(frozen=True)
+class History:
+    """What the report plots of a case: the pressure history at ``gauges`` as p/(rho g depth)
+    (depth None: the top of the case's fluid) against t * time_scale, with the experiment's series
+    of the same name overlaid when ``overlay``."""
 
-    measure: Callable | None = None
-    values: list = field(default_factory=list)
-    sim: object = None
-
-    def __call__(self, sim, stats) -> None:
-        self.sim = sim
-        if self.measure is not None:
-            self.values.append(self.measure(sim))
+    gauges: tuple[str, ...]
+    depth: float | None
+    time_scale: float = 1.0
+    time_label: str = "t (s)"
+    overlay: bool = False
 
 
 @dataclass
@@ -214,8 +213,11 @@ class CaseSpec:
     measure: Callable[[Case, float], Callable | None]
     rows: Callable[..., list[Row]]
     experiment: Callable[[Path | None], tuple[dict, xr.Dataset]]
+    history: History
     ranked: Callable[[dict], list[tuple[str, str, float, float]]] | None = None
     note: str = ""
+    #: metrics of the three-grid study (issue 14), when the profile runs three resolutions or more
+    gci_metrics: tuple[str, ...] = ()
 
 
 def _fluid(sim) -> np.ndarray:
@@ -270,9 +272,9 @@ def _hk_experiment(directory):
                                       "no digitised series of Hu & Kashiwagi (2004) is available")
 
 
-def _hk_rows(result: SimulationResult, recorder: Recorder, facts: dict, preset: str, profile: str) -> list[Row]:
-    rho_g_h = result.case.rho * GRAVITY * HK_H
-    t, p = result.times, result.probe("A") / rho_g_h
+def _hk_rows(record: RunRecord, facts: dict, preset: str, profile: str) -> list[Row]:
+    rho_g_h = record.case.rho * GRAVITY * HK_H
+    t, p = record.times, record.probe("A") / rho_g_h
     ts, smooth = smoothed(t, p, SMOOTHING)
     arrival = first_crossing(t, p, HK_ARRIVAL)
     t1, p1 = peak(ts, smooth, arrival, arrival + HK_FIRST_WINDOW)
@@ -404,13 +406,13 @@ def _lb_measure(case: Case, dx: float):
     return measure
 
 
-def _lb_rows(result: SimulationResult, recorder: Recorder, refs, preset: str, profile: str) -> list[Row]:
-    rho_g_h = result.case.rho * GRAVITY * LB_H
-    t = result.times * LB_SCALE
+def _lb_rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]:
+    rho_g_h = record.case.rho * GRAVITY * LB_H
+    t = record.times * LB_SCALE
     rows = []
     pressure = refs["pressure"] if refs else {}
     for k, s in enumerate(LB_SENSORS, start=1):
-        p = result.probe(s) / rho_g_h
+        p = record.probe(s) / rho_g_h
         e = pressure.get(s)
         te, pe = (e.x, e.y) if e is not None else (None, None)
         nan = math.nan
@@ -435,12 +437,12 @@ def _lb_rows(result: SimulationResult, recorder: Recorder, refs, preset: str, pr
                             step_noise(te, pe, LB_MEAN_WINDOW) if te is not None else nan, gated=True))
             rows.append(Row("sensor1_hf_rms", hf_rms(t, p, LB_MEAN_WINDOW, SMOOTHING * LB_SCALE),
                             hf_rms(te, pe, LB_MEAN_WINDOW, SMOOTHING * LB_SCALE) if te is not None else nan))
-    samples = [v for v in recorder.values if v is not None]
-    ts = np.array([s[0] for s in samples]) * LB_SCALE
-    levels = np.array([s[1] for s in samples]) / LB_H if samples else np.zeros((0, 4))
+    samples = record.samples  # rows (t, level at H1..H4), see _lb_measure
+    ts = samples[:, 0] * LB_SCALE if len(samples) else np.zeros(0)
+    levels = samples[:, 1:] / LB_H if len(samples) else np.zeros((0, 4))
     for g_index, g in enumerate(ref.LOBOVSKY_LEVEL_GAUGES):
         repetitions = refs["levels"].get(g, []) if refs else []
-        h = levels[:, g_index] if len(samples) else np.zeros(0)
+        h = levels[:, g_index]
         crossing = (lambda x, y: first_crossing(x, 1.0 - np.asarray(y), 0.02)) if g == "H1" else \
             (lambda x, y: first_crossing(x, y, 0.02))
         if repetitions and len(ts) > 2:
@@ -494,10 +496,11 @@ def _surge_measure(case: Case, dx: float):
                         (sim.particles.pos[_fluid(sim), 0].max() + 0.5 * dx) / width)
 
 
-def _surge_rows(result: SimulationResult, recorder: Recorder, series, preset: str, profile: str) -> list[Row]:
-    width = result.case.fluid[0].bounds()[2] - result.case.fluid[0].bounds()[0]
-    T = np.array([0.0] + [v[0] for v in recorder.values])
-    Z = np.array([1.0] + [v[1] for v in recorder.values])
+def _surge_rows(record: RunRecord, series, preset: str, profile: str) -> list[Row]:
+    width = record.case.fluid[0].bounds()[2] - record.case.fluid[0].bounds()[0]
+    samples = record.samples.reshape(-1, 2)  # rows (T, Z), see _surge_measure
+    T = np.concatenate([[0.0], samples[:, 0]])
+    Z = np.concatenate([[1.0], samples[:, 1]])
     if not series:
         return [Row("front_band_excess", math.nan, math.nan, gated=True), Row("front_excess_over_highest", math.nan,
                 math.nan), Row("front_T_at_3", math.nan, math.nan)]
@@ -506,7 +509,7 @@ def _surge_rows(result: SimulationResult, recorder: Recorder, series, preset: st
     times = times[times > 0.0]
     low, high, _ = ref.envelope(experiments, times)
     simulated = np.interp(times, T, Z, right=np.nan)
-    margin = result.dx / width
+    margin = record.dx / width
     outside = np.maximum.reduce([simulated - (high + margin), (low - margin) - simulated, np.zeros_like(simulated)])
     excess = float(np.max(outside)) if np.isfinite(simulated).all() else math.nan
     reach = first_crossing(T, Z, SURGE_Z_MAX)
@@ -554,22 +557,18 @@ def _hydro_measure(case: Case, dx: float):
     return measure
 
 
-def _hydro_rows(result: SimulationResult, recorder: Recorder, refs, preset: str, profile: str) -> list[Row]:
-    case = result.case
+def _hydro_rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]:
+    case = record.case
     depth = max(shape.bounds()[3] for shape in case.fluid)
     rho_g = case.rho * -case.gravity[1]
-    t = result.times
+    t = record.times
     t_half = 0.5 * t[-1]
     second = window(t, t_half, t[-1])
-    field_t = np.array([v[0] for v in recorder.values])
-    field = np.array([v[1] for v in recorder.values])
-    p = result.probe(case.gauges[0].name) / (rho_g * depth)
-    sim = recorder.sim
-    wall_index = sim.probes.nearest_wall[0]
-    z_wall = sim.particles.pos[wall_index, 1]
-    wall = result.pressure_nearest_wall[:, 0] / (rho_g * (depth - z_wall))
-    fluid = _fluid(sim)
-    speed = metrics.rms_speed(sim.particles.vel[fluid]) / math.sqrt(GRAVITY * depth)
+    field_t, field = record.samples.reshape(-1, 2).T  # rows (t, field error), see _hydro_measure
+    p = record.probe(case.gauges[0].name) / (rho_g * depth)
+    z_wall = record.nearest_wall_z[0]
+    wall = record.pressure_nearest_wall[:, 0] / (rho_g * (depth - z_wall))
+    speed = metrics.rms_speed(record.final_vel[record.final_fluid]) / math.sqrt(GRAVITY * depth)
     enough = second.sum() >= 3
     nan = math.nan
     return [
@@ -607,16 +606,22 @@ def _missing_dataset(reason: str) -> xr.Dataset:
 
 SPECS: dict[str, CaseSpec] = {
     "dam-break-hu-kashiwagi": CaseSpec(
-        "dam-break-hu-kashiwagi", HK_RULES, lambda case, dx: None, _hk_rows, _hk_experiment, _hk_ranked,
+        "dam-break-hu-kashiwagi", HK_RULES, lambda case, dx: None, _hk_rows, _hk_experiment, History(("A",), HK_H),
+        _hk_ranked,
         note="RECONSTRUCTION of DESIGN §5 (tank 1.18 m, column 0.68 x 0.12 m, gauge A 0.01 m up the right wall), "
-             "not checked against the primary source; references are the instants the seed paper quotes"),
+             "not checked against the primary source; references are the instants the seed paper quotes",
+        gci_metrics=("first_peak_instant", "first_peak_magnitude")),
     "dam-break-lobovsky": CaseSpec("dam-break-lobovsky", _lb_rules(), _lb_measure, _lb_rows, _lb_experiment,
+                                   History(LB_SENSORS, LB_H, LB_SCALE, "t sqrt(g/H)", overlay=True),
                                    note="Lobovsky et al. 2014; pressure: one repetition (peak event 5), so smoothed "
-                                        "peaks and plateau means are compared, not raw peaks"),
+                                        "peaks and plateau means are compared, not raw peaks",
+                                   gci_metrics=("sensor1_impact_instant", "sensor1_smoothed_peak",
+                                                *(f"{s}_mean" for s in LB_SENSORS))),
     "surge-front": CaseSpec("surge-front", _surge_rules(), _surge_measure, _surge_rows, _surge_experiment,
-                            note="column L x 2L (n^2 = 2), L = 0.146 m"),
+                            History((), None), note="column L x 2L (n^2 = 2), L = 0.146 m"),
     "hydrostatic": CaseSpec("hydrostatic", _hydro_rules(), _hydro_measure, _hydro_rows, _hydro_experiment,
-                            note="still water, H = 0.2 m; window: second half of the run"),
+                            History(("bottom",), None), note="still water, H = 0.2 m; window: second half of the run",
+                            gci_metrics=("gauge_mean_error", "field_error")),
 }
 
 
@@ -631,11 +636,34 @@ class CaseRuns:
     max_steps: int | None = None
 
 
+def tasks_of(name: str, runs: CaseRuns, presets: tuple[str, ...]) -> list[Task]:
+    return [Task(name, preset, dx, runs.t_end, runs.max_steps) for dx in runs.resolutions for preset in presets]
+
+
+def execute(task: Task, campaign_dir: Path, threads: int | None = None) -> TaskOutcome:
+    """Runs (or reuses) one task with its case's measurements: the function the campaign's
+    workers call."""
+    return run_task(task, campaign_dir, SPECS[task.case].measure, threads)
+
+
 def run_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: str, data_dir: Path | None,
-             log: Callable[[str], None] = print) -> dict[str, xr.Dataset]:
-    """Runs one case for every preset and resolution; returns its ``validation/<name>`` and
-    ``experiment/<name>`` groups. ``data_dir`` None: the series it would hold are recorded as
-    "no reference series"."""
+             campaign_dir: Path, log: Callable[[str], None] = print) -> dict[str, xr.Dataset]:
+    """Runs one case's tasks here, one after the other (the campaign runs them on Dask), then
+    :func:`assemble_case`."""
+    outcomes = {}
+    for task in tasks_of(name, runs, presets):
+        outcomes[task] = outcome = execute(task, campaign_dir)
+        log(f"  {name} {task.preset} dx = {task.dx:g} m: {outcome.status}, {outcome.wall_seconds:.1f} s"
+            + (" (reused)" if outcome.reused else ""))
+    return assemble_case(name, runs, presets, profile, data_dir, campaign_dir, outcomes)
+
+
+def assemble_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: str, data_dir: Path | None,
+                  campaign_dir: Path, outcomes: dict[Task, TaskOutcome]) -> dict[str, xr.Dataset]:
+    """The ``validation/<name>`` and ``experiment/<name>`` groups (and ``solution_verification/<name>``
+    for three resolutions or more) from the runs' archives in ``campaign_dir``. ``outcomes`` holds the
+    tasks' reports; a task missing from it, or without an archive, counts as failed. ``data_dir``
+    None: the series it would hold are recorded as "no reference series"."""
     spec = SPECS[name]
     case = builtin_case(name)
     refs, experiment = spec.experiment(data_dir)
@@ -646,26 +674,28 @@ def run_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: str, 
     gated = np.zeros(shape, dtype=np.int8)
     seconds = np.full(shape[1:], np.nan)
     steps = np.zeros(shape[1:], dtype=np.int64)
-    status = np.full(shape[1:], "ok", dtype=object)
+    status = np.full(shape[1:], "failed: the task did not report", dtype=object)
+    archives = np.full(shape[1:], "", dtype=object)
     for r, dx in enumerate(runs.resolutions):
         by_preset: dict[str, dict[str, float]] = {}
         for m, preset in enumerate(presets):
-            recorder = Recorder(spec.measure(case, dx))
-            start = time.perf_counter()
-            try:
-                result = simulate(case, preset, dx, runs.t_end, max_steps=runs.max_steps, progress=recorder)
-                rows = spec.rows(result, recorder, refs, preset, profile)
-                steps[m, r] = len(result.times)
-            except SimulationError as error:
-                rows = [Row(k, math.nan, math.nan, gated=True) for k in metrics]
-                status[m, r] = f"failed: {error}"
-            seconds[m, r] = time.perf_counter() - start
+            task = Task(name, preset, dx, runs.t_end, runs.max_steps)
+            outcome = outcomes.get(task)
+            path = Path(campaign_dir) / task.archive
+            rows = [Row(k, math.nan, math.nan, gated=True) for k in metrics]
+            if outcome is not None:
+                status[m, r], seconds[m, r] = outcome.status, outcome.wall_seconds
+            if path.is_file():
+                archives[m, r] = str(task.archive)
+                record = RunRecord.read(path)
+                status[m, r], seconds[m, r], steps[m, r] = record.status, record.wall_seconds, len(record.times)
+                if record.complete:
+                    rows = spec.rows(record, refs, preset, profile)
             by_preset[preset] = {}
             for row in rows:
                 k = metrics.index(row.metric)
                 simulated[k, m, r], reference[k, m, r], gated[k, m, r] = row.simulated, row.reference, row.gated
                 by_preset[preset][row.metric] = row.simulated
-            log(f"  {name} {preset} dx = {dx:g} m: {steps[m, r]} steps in {seconds[m, r]:.1f} s ({status[m, r]})")
         if spec.ranked is not None:
             for preset, metric, value, expected in spec.ranked(by_preset):
                 k, m = metrics.index(metric), presets.index(preset)
@@ -674,10 +704,10 @@ def run_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: str, 
     for k, metric in enumerate(metrics):
         for index in np.ndindex(shape[1:]):
             check[(k, *index)] = check_of(spec.rules[metric], simulated[(k, *index)], reference[(k, *index)])
-    if experiment.attrs.get("status") == "no reference series":
-        log(f"  {name}: no reference series ({experiment.attrs.get('reason')})")
     coords = {"metric": metrics, "preset": list(presets), "resolution": np.array(runs.resolutions, dtype=np.float64)}
     dims = ("metric", "preset", "resolution")
+    history = spec.history
+    depth = history.depth if history.depth is not None else max(shape.bounds()[3] for shape in case.fluid)
     ds = xr.Dataset({
         "simulated": (dims, simulated),
         "reference": (dims, reference),
@@ -691,18 +721,47 @@ def run_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: str, 
         "wall_seconds": (("preset", "resolution"), seconds),
         "steps": (("preset", "resolution"), steps),
         "status": (("preset", "resolution"), status.astype(str)),
+        "task_archive": (("preset", "resolution"), archives.astype(str),
+                         {"long_name": "the run's archive, relative to the campaign directory"}),
     }, coords=coords, attrs={"case": name, "note": spec.note, "t_end": runs.t_end, "profile": profile,
                              "reference_status": experiment.attrs.get("status", ""),
-                             "resolution_units": "m (particle spacing l0)"})
+                             "resolution_units": "m (particle spacing l0)",
+                             "history_gauges": " ".join(history.gauges),
+                             "pressure_scale": case.rho * GRAVITY * depth,
+                             "pressure_label": f"p/(rho g H), H = {depth:g} m",
+                             "time_scale": history.time_scale, "time_label": history.time_label,
+                             **{f"overlay_{g}": _variable_name(g) for g in history.gauges
+                                if history.overlay and f"{_variable_name(g)}_x" in experiment}})
     ds.resolution.attrs["units"] = "m"
-    return {f"validation/{name}": ds, f"experiment/{name}": experiment}
+    groups = {f"validation/{name}": ds, f"experiment/{name}": experiment}
+    if spec.gci_metrics and len(runs.resolutions) >= 3:
+        groups[f"solution_verification/{name}"] = solution_verification(ds, spec.gci_metrics)
+    return groups
+
+
+def solution_verification(ds: xr.Dataset, quantities: tuple[str, ...]) -> xr.Dataset:
+    """The three-grid study (mpsval.vv.gci) of ``quantities`` for each preset, on the three finest
+    resolutions of a ``validation/<case>`` group; a quantity missing on one of them gives NaNs."""
+    finest = np.sort(ds.resolution.values)[:3]
+    h = tuple(float(v) for v in finest)
+    per_preset = []
+    for preset in ds.preset.values:
+        results = {q: gci.grid_convergence_index(h, tuple(float(ds.simulated.sel(metric=q, preset=preset,
+                                                                                 resolution=v)) for v in finest))
+                   for q in quantities}
+        per_preset.append(gci.solution_verification_dataset(results, {q: str(ds.unit.sel(metric=q).item())
+                                                                      for q in quantities}, str(ds.attrs["case"])))
+    out = xr.concat(per_preset, dim=xr.DataArray(list(ds.preset.values), dims="preset", name="preset"),
+                    data_vars="all", coords="minimal", compat="override")
+    out["quantity_units"] = per_preset[0]["quantity_units"]
+    return out
 
 
 def run_all(cases: dict[str, CaseRuns], presets: tuple[str, ...], profile: str, data_dir: Path | None,
-            log: Callable[[str], None] = print) -> dict[str, xr.Dataset]:
+            campaign_dir: Path, log: Callable[[str], None] = print) -> dict[str, xr.Dataset]:
     groups: dict[str, xr.Dataset] = {}
     for name, runs in cases.items():
-        groups.update(run_case(name, runs, presets, profile, data_dir, log))
+        groups.update(run_case(name, runs, presets, profile, data_dir, campaign_dir, log))
     return groups
 
 

@@ -1,0 +1,193 @@
+"""One run of the V&V campaign (a task): a built-in case at one preset and resolution, run through
+simulate() into its own archive (mpsval.io.task_archive), and read back as a :class:`RunRecord`
+from which the validation metrics are computed.
+
+A run whose archive exists with the same key is reused, not repeated. The key is the SHA-256 of
+the resolved case file, the method options, dx, t_end, the step limit, the mpsval version and the
+solver fingerprint (mpsval.io.provenance.solver_fingerprint: the method, kernels and case-builder
+sources). So an interrupted campaign resumes, a finished one reruns nothing, and a change of the
+solver or of a case reruns exactly the runs it affects. A failed run (SimulationError: a NaN, a
+particle lost) is archived with its error, and reused like a complete one: the same code fails the
+same way.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from mpsval.cases import Case
+from mpsval.cases.builtin import builtin_case
+from mpsval.cases.schema import case_to_toml
+from mpsval.io import task_archive as ta
+from mpsval.io.provenance import solver_fingerprint
+from mpsval.kernels import compiled as fk
+from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
+from mpsval.method.simulate import SimulationResult, simulate
+from mpsval.method.step import SimulationError, resolve
+from mpsval.version import __version__
+
+RUNS_DIR = "runs"
+
+
+@dataclass(frozen=True)
+class Task:
+    """One campaign run: a built-in case, a preset, the particle spacing and end time."""
+
+    case: str
+    preset: str
+    dx: float
+    t_end: float
+    max_steps: int | None = None
+
+    @property
+    def archive(self) -> Path:
+        """Its archive, relative to the campaign directory."""
+        return Path(RUNS_DIR) / self.case / self.preset / f"dx{self.dx * 1000:.4g}mm.nc"
+
+    def key(self) -> str:
+        case = builtin_case(self.case)
+        options, dx, t_end = resolve(case, self.preset, self.dx, self.t_end, None)
+        decided_by = {"case": case_to_toml(case), "options": options.to_dict(), "dx": dx, "t_end": t_end,
+                      "max_steps": self.max_steps, "version": __version__, "solver": solver_fingerprint()}
+        return hashlib.sha256(json.dumps(decided_by, sort_keys=True).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    """What a finished task reports to the campaign."""
+
+    task: Task
+    status: str
+    wall_seconds: float
+    reused: bool
+
+
+class Measurements:
+    """The case's per-step measurements, a progress observer of simulate(): ``measure(sim)``
+    returns a sequence of floats (one row of ``sample``) or None (no sample this step)."""
+
+    def __init__(self, measure: Callable | None):
+        self.measure = measure
+        self.rows: list[np.ndarray] = []
+
+    def __call__(self, sim, stats) -> None:
+        if self.measure is not None:
+            row = self.measure(sim)
+            if row is not None:
+                self.rows.append(np.hstack(row).astype(np.float64))
+
+    def array(self) -> np.ndarray:
+        return np.array(self.rows) if self.rows else np.zeros((0, 0))
+
+
+def run_task(task: Task, campaign_dir: Path, measure: Callable[[Case, float], Callable | None],
+             threads: int | None = None) -> TaskOutcome:
+    """Runs ``task`` into ``campaign_dir / task.archive`` unless an archive with its key is there."""
+    path = Path(campaign_dir) / task.archive
+    key = task.key()
+    existing = ta.task_attributes(path)
+    if existing is not None and existing.get(ta.KEY) == key:
+        return TaskOutcome(task, str(existing["status"]), float(existing["wall_seconds"]), True)
+    if threads is not None:
+        fk.set_threads(threads)
+    case = builtin_case(task.case)
+    measurements = Measurements(measure(case, task.dx))
+    start = time.perf_counter()
+    try:
+        result = simulate(case, task.preset, task.dx, task.t_end, max_steps=task.max_steps, progress=measurements)
+        dataset, status = _dataset(result, measurements.array()), ta.COMPLETE
+    except SimulationError as error:
+        dataset, status = xr.Dataset(), f"failed: {error}"
+    seconds = time.perf_counter() - start
+    steps = int(dataset.sizes.get("time", 0))
+    ta.write_task_archive(path, dataset, {
+        **{k: v for k, v in asdict(task).items() if v is not None}, "rho": case.rho, "status": status,
+        "wall_seconds": seconds, "steps": steps, "worker": f"{socket.gethostname()} pid {os.getpid()}",
+        "omp_threads_of_run": fk.threads()[1], ta.KEY: key})
+    return TaskOutcome(task, status, seconds, False)
+
+
+def _dataset(result: SimulationResult, samples: np.ndarray) -> xr.Dataset:
+    gauges = result.case.gauges
+    snaps = result.snapshots
+    last = snaps[-1]
+    nearest_z = last.pos[result.nearest_wall, -1] if len(gauges) else np.zeros(0)
+    kinds = {"flag_values": np.array([KIND_FLUID, KIND_WALL, KIND_DUMMY], dtype=np.int8),
+             "flag_meanings": "fluid wall dummy"}
+    return xr.Dataset({
+        "pressure": (("time", "gauge"), result.pressure, {"units": "Pa", "long_name": "gauge pressure"}),
+        "pressure_nearest_wall": (("time", "gauge"), result.pressure_nearest_wall,
+                                  {"units": "Pa", "long_name": "pressure of the wall particle nearest the gauge"}),
+        "gauge_x": ("gauge", np.array([g.position[0] for g in gauges], dtype=np.float64), {"units": "m"}),
+        "gauge_z": ("gauge", np.array([g.position[-1] for g in gauges], dtype=np.float64), {"units": "m"}),
+        "nearest_wall_z": ("gauge", np.asarray(nearest_z, dtype=np.float64), {"units": "m"}),
+        "sample": (("sample", "component"), samples, {"long_name": "the case's per-step measurements"}),
+        "snapshot_x": (("snapshot", "particle"), np.array([s.pos[:, 0] for s in snaps]), {"units": "m"}),
+        "snapshot_z": (("snapshot", "particle"), np.array([s.pos[:, -1] for s in snaps]), {"units": "m"}),
+        "snapshot_u": (("snapshot", "particle"), np.array([s.vel[:, 0] for s in snaps]), {"units": "m s-1"}),
+        "snapshot_w": (("snapshot", "particle"), np.array([s.vel[:, -1] for s in snaps]), {"units": "m s-1"}),
+        "snapshot_p": (("snapshot", "particle"), np.array([s.p for s in snaps]), {"units": "Pa"}),
+        "snapshot_active": (("snapshot", "particle"), np.array([s.active for s in snaps], dtype=np.int8),
+                            {"long_name": "1: a solid particle or a fluid particle still in the flow"}),
+        "kind": ("particle", result.kind.astype(np.int8), kinds),
+    }, coords={"time": ("time", result.times, {"units": "s"}), "gauge": [g.name for g in gauges],
+               "snapshot_time": ("snapshot", np.array([s.time for s in snaps]), {"units": "s"})})
+
+
+@dataclass
+class RunRecord:
+    """A task archive as the metrics read it."""
+
+    case: Case
+    preset: str
+    dx: float
+    status: str
+    wall_seconds: float
+    times: np.ndarray
+    gauges: tuple[str, ...]
+    pressure: np.ndarray
+    pressure_nearest_wall: np.ndarray
+    nearest_wall_z: np.ndarray
+    samples: np.ndarray
+    final_pos: np.ndarray
+    final_vel: np.ndarray
+    final_fluid: np.ndarray
+
+    def probe(self, name: str) -> np.ndarray:
+        return self.pressure[:, self.gauges.index(name)]
+
+    @property
+    def complete(self) -> bool:
+        return self.status == ta.COMPLETE
+
+    @classmethod
+    def read(cls, path: Path) -> RunRecord:
+        ds = ta.read_task_archive(path)
+        case = builtin_case(ds.attrs["case"])
+        complete = ds.attrs["status"] == ta.COMPLETE
+        empty = np.zeros((0, 0))
+        if complete:
+            last = ds.isel(snapshot=-1)
+            fluid = (ds.kind.values == KIND_FLUID) & (last.snapshot_active.values == 1)
+            pos = np.stack([last.snapshot_x.values, last.snapshot_z.values], axis=1).astype(np.float64)
+            vel = np.stack([last.snapshot_u.values, last.snapshot_w.values], axis=1).astype(np.float64)
+        return cls(case, str(ds.attrs["preset"]), float(ds.attrs["dx"]), str(ds.attrs["status"]),
+                   float(ds.attrs["wall_seconds"]),
+                   ds.time.values if complete else np.zeros(0),
+                   tuple(str(g) for g in ds.gauge.values) if complete else (),
+                   ds.pressure.values if complete else empty,
+                   ds.pressure_nearest_wall.values if complete else empty,
+                   ds.nearest_wall_z.values if complete else np.zeros(0),
+                   ds.sample.values if complete else empty,
+                   pos if complete else empty, vel if complete else empty,
+                   fluid if complete else np.zeros(0, dtype=bool))

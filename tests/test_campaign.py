@@ -1,0 +1,143 @@
+"""The campaign's runs as Dask tasks (issue 14): each into its own archive, reused by key, failures
+reported and not fatal; the three-grid study wired on the validation groups."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from mpsval.cases.builtin import builtin_case
+from mpsval.io import task_archive as ta
+from mpsval.kernels.constants import KIND_FLUID
+from mpsval.method.simulate import simulate
+from mpsval.method.step import SimulationError
+from mpsval.vv import campaign, tasks, validation
+from mpsval.vv.tasks import RunRecord, Task
+
+RUNS = validation.CaseRuns((0.04,), 1.0, max_steps=3)
+
+
+def _mtimes(paths):
+    return [os.stat(p).st_mtime_ns for p in paths]
+
+
+def test_a_two_task_campaign_runs_on_two_worker_processes_and_a_rerun_runs_nothing(tmp_path):
+    work = validation.tasks_of("hydrostatic", RUNS, ("mps", "cmps"))
+    outcomes, meanwhile = campaign.run_tasks(work, tmp_path, campaign.Workers(processes=2, threads=1),
+                                             log=lambda line: None, meanwhile=lambda: "verification")
+    assert meanwhile == "verification"
+    assert {t: o.status for t, o in outcomes.items()} == dict.fromkeys(work, ta.COMPLETE)
+    assert not any(o.reused for o in outcomes.values())
+    paths = [tmp_path / t.archive for t in work]
+    for path in paths:
+        attrs = ta.task_attributes(path)
+        assert attrs["worker"].endswith(f"pid {int(attrs['worker'].split()[-1])}")
+        assert int(attrs["worker"].split()[-1]) != os.getpid()  # ran in a worker process, not here
+        assert attrs["steps"] == 3 and attrs["omp_threads_of_run"] == 1
+    before = _mtimes(paths)
+    again, _ = campaign.run_tasks(work, tmp_path, campaign.Workers(processes=2, threads=1), log=lambda line: None)
+    assert all(o.reused for o in again.values())
+    assert _mtimes(paths) == before  # nothing was rewritten
+    groups = validation.assemble_case("hydrostatic", RUNS, ("mps", "cmps"), "test", None, tmp_path, again)
+    ds = groups["validation/hydrostatic"]
+    assert list(ds.status.values.ravel()) == [ta.COMPLETE, ta.COMPLETE]
+    assert list(ds.task_archive.values.ravel()) == [str(t.archive) for t in work]
+
+
+def test_a_task_that_raises_is_reported_with_its_error_and_the_others_finish(tmp_path):
+    good, bad = Task("hydrostatic", "mps", 0.04, 1.0, 3), Task("hydrostatic", "no-such-preset", 0.04, 1.0, 3)
+    outcomes, _ = campaign.run_tasks([good, bad], tmp_path, campaign.Workers(processes=1, threads=1),
+                                  log=lambda line: None)
+    assert outcomes[good].status == ta.COMPLETE
+    assert outcomes[bad].status.startswith("failed: ") and "no-such-preset" in outcomes[bad].status
+    assert "\n" not in outcomes[bad].status
+    ds = validation.assemble_case("hydrostatic", RUNS, ("mps", "no-such-preset"), "test", None, tmp_path,
+                                  outcomes)["validation/hydrostatic"]
+    assert ds.status.sel(preset="no-such-preset").item() == outcomes[bad].status
+    assert np.isnan(ds.simulated.sel(preset="no-such-preset")).all()
+    assert np.isfinite(ds.simulated.sel(preset="mps", metric="rms_velocity_end")).all()
+
+
+def test_a_run_that_fails_is_archived_with_its_error_and_reused(tmp_path, monkeypatch):
+    def blow_up(*args, **kwargs):
+        raise SimulationError("NaN in the pressure", 2, 0.002)
+    monkeypatch.setattr(tasks, "simulate", blow_up)
+    task = Task("hydrostatic", "mps", 0.04, 1.0, 3)
+    first = validation.execute(task, tmp_path)
+    assert first.status == "failed: step 2, t = 0.002 s: NaN in the pressure" and not first.reused
+    assert validation.execute(task, tmp_path).reused  # the same code fails the same way
+    ds = validation.assemble_case("hydrostatic", RUNS, ("mps",), "test", None, tmp_path, {task: first})
+    assert ds["validation/hydrostatic"].status.item() == first.status
+    assert np.isnan(ds["validation/hydrostatic"].simulated).all()
+
+
+def test_the_key_follows_what_decides_the_result(tmp_path, monkeypatch):
+    base = Task("hydrostatic", "mps", 0.04, 1.0, 3)
+    assert base.key() == Task("hydrostatic", "mps", 0.04, 1.0, 3).key()
+    for other in (Task("hydrostatic", "cmps", 0.04, 1.0, 3), Task("hydrostatic", "mps", 0.05, 1.0, 3),
+                  Task("hydrostatic", "mps", 0.04, 2.0, 3), Task("hydrostatic", "mps", 0.04, 1.0, 4),
+                  Task("surge-front", "mps", 0.04, 1.0, 3)):
+        assert other.key() != base.key(), other
+    key = base.key()
+    assert not validation.execute(base, tmp_path).reused and validation.execute(base, tmp_path).reused
+    monkeypatch.setattr(tasks, "solver_fingerprint", lambda: "another solver")
+    assert base.key() != key and not validation.execute(base, tmp_path).reused  # a changed solver reruns
+
+
+def test_the_archive_reads_back_what_the_run_computed(tmp_path):
+    task = Task("dam-break-lobovsky", "cmps", 0.05, 1.0, 6)
+    validation.execute(task, tmp_path)
+    record = RunRecord.read(tmp_path / task.archive)
+    case = builtin_case(task.case)
+    measurements = tasks.Measurements(validation.SPECS[task.case].measure(case, task.dx))
+    result = simulate(case, task.preset, task.dx, task.t_end, max_steps=6, progress=measurements)
+    np.testing.assert_array_equal(record.times, result.times)
+    np.testing.assert_array_equal(record.probe("sensor1"), result.probe("sensor1"))
+    np.testing.assert_array_equal(record.samples, measurements.array())
+    assert record.samples.shape[1] == 5  # t and the four level gauges
+    last = result.snapshots[-1]
+    np.testing.assert_allclose(record.final_vel, last.vel, rtol=1e-6, atol=1e-7)  # float32 snapshots
+    np.testing.assert_array_equal(record.final_fluid, last.active & (result.kind == KIND_FLUID))
+    assert record.final_fluid.sum() == np.count_nonzero(result.kind == KIND_FLUID)
+
+
+def _validation_group(values: dict[str, list[float]], resolutions) -> xr.Dataset:
+    presets = list(values)
+    simulated = np.array([[values[p] for p in presets]])
+    return xr.Dataset({"simulated": (("metric", "preset", "resolution"), simulated),
+                       "unit": ("metric", ["s"])},
+                      coords={"metric": ["peak"], "preset": presets, "resolution": resolutions},
+                      attrs={"case": "synthetic"})
+
+
+def test_solution_verification_takes_the_three_finest_runs_of_each_preset():
+    h = np.array([0.03, 0.0025, 0.01, 0.005])  # any order; the finest three are 0.0025, 0.005, 0.01
+    second_order = list(1.0 + 4.0 * h ** 2)
+    alternating = [0.0, 1.0, 1.2, 0.9]  # phi(0.0025, 0.005, 0.01) = 1.0, 0.9, 1.2: the differences alternate
+    sv = validation.solution_verification(_validation_group({"a": second_order, "b": alternating}, h), ("peak",))
+    a = sv.sel(preset="a", quantity="peak")
+    assert float(a.observed_order) == pytest.approx(2.0, abs=1e-9)
+    assert float(a.phi_ext21) == pytest.approx(1.0, abs=1e-12)
+    assert (float(a.h1), float(a.h2), float(a.h3)) == (0.0025, 0.005, 0.01)
+    b = sv.sel(preset="b", quantity="peak")
+    assert sv.convergence_class.attrs["flag_meanings"].split()[int(b.convergence_class)] == "oscillatory"
+    assert math.isfinite(float(a.gci_fine21)) and sv.quantity_units.sel(quantity="peak").item() == "s"
+
+
+def test_mpsval_vv_writes_the_runs_the_groups_and_the_three_grid_study(vv_run):
+    from mpsval.io.vv_archive import read_vv_archive
+    tree = read_vv_archive(vv_run / campaign.ARCHIVE_NAME)
+    ds = tree["validation/hydrostatic"].to_dataset()
+    assert ds.status.values.ravel().tolist() == [ta.COMPLETE] * 6
+    for path in ds.task_archive.values.ravel():
+        assert ta.task_attributes(vv_run / str(path))["status"] == ta.COMPLETE
+    sv = tree["solution_verification/hydrostatic"].to_dataset()
+    assert sv.preset.values.tolist() == ["mps", "cmps"]
+    assert sv.quantity.values.tolist() == list(validation.SPECS["hydrostatic"].gci_metrics)
+    np.testing.assert_array_equal(sv.h1.values, 0.0266)
+    field = ds.simulated.sel(metric="field_error")
+    np.testing.assert_array_equal(sv.phi3.sel(quantity="field_error").values, field.sel(resolution=0.06).values)
