@@ -51,9 +51,12 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/python -m pytest
 
-# the quick profile: operator verification and every validation case at a coarse resolution
+# the V&V campaign (PROFILE=quick: every validation case coarse; PROFILE=full: the paper's resolutions)
+# and its report; runs already in reports/vv/runs with the same key are reused
+PROFILE ?= quick
 vv: $(STAMP)
-	$(BIN)/mpsval vv --profile quick --out reports/vv
+	$(BIN)/mpsval vv --profile $(PROFILE) --out reports/vv
+	@echo "report: $(CURDIR)/reports/vv/index.html"
 
 # kernels, then the solver at dx = 5 mm and the scaling series to 1.15 M particles: about 20 minutes
 bench: $(STAMP)

@@ -141,3 +141,14 @@ def test_mpsval_vv_writes_the_runs_the_groups_and_the_three_grid_study(vv_run):
     np.testing.assert_array_equal(sv.h1.values, 0.0266)
     field = ds.simulated.sel(metric="field_error")
     np.testing.assert_array_equal(sv.phi3.sel(quantity="field_error").values, field.sel(resolution=0.06).values)
+
+
+def test_runs_go_to_an_existing_scheduler_when_given_one(tmp_path):
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        task = Task("hydrostatic", "mps", 0.04, 1.0, 3)
+        outcomes, _ = campaign.run_tasks([task], tmp_path, campaign.Workers(scheduler=cluster.scheduler_address),
+                                         log=lambda line: None)
+        assert outcomes[task].status == ta.COMPLETE
+        assert cluster.status.name == "running"  # run_tasks closed its client, not the user's cluster
+    assert ta.task_attributes(tmp_path / task.archive)["status"] == ta.COMPLETE

@@ -168,7 +168,8 @@ def run_tasks(tasks: list[Task], campaign_dir: Path, workers: Workers = Workers(
     bar = None
     try:
         futures = {client.submit(val.execute, task, Path(campaign_dir), threads, pure=False, priority=_cost(task),
-                                 key=f"{task.case}/{task.preset}/dx={task.dx:g}"): task for task in tasks}
+                                 key=f"{task.case}/{task.preset}/dx={task.dx:g}"): task
+                   for task in sorted(tasks, key=_cost, reverse=True)}
         other = meanwhile() if meanwhile else None
         bar = tqdm(total=len(tasks), unit="run", disable=not sys.stderr.isatty(), dynamic_ncols=True)
         for future in as_completed(futures):
