@@ -12,7 +12,7 @@ export PATH := $(BIN):$(PATH)
 # spinning OpenMP threads make 2 threads slower than 1 on a busy machine
 export OMP_WAIT_POLICY ?= passive
 
-.PHONY: all test lint vv bench bench-peer clean gfortran install
+.PHONY: all test lint vv bench bench-peer clean gfortran chromium install
 
 all: test
 
@@ -24,6 +24,19 @@ gfortran:
 	  else \
 	    echo "error: gfortran is missing. Install it (Debian/Ubuntu: sudo apt-get install gfortran;" \
 	         "Fedora: sudo dnf install gcc-gfortran; macOS: brew install gcc) and run make again." >&2; \
+	    exit 1; \
+	  fi; \
+	fi
+
+# the headless browser that renders the V&V report in tests/test_report_html.py (Debian's chromium)
+chromium:
+	@if ! command -v chromium >/dev/null 2>&1 && ! command -v chromium-browser >/dev/null 2>&1; then \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    echo "chromium is missing: installing it with apt-get"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "error: chromium is missing (the report test renders the HTML report in it). Install it" \
+	         "(Debian/Ubuntu: sudo apt-get install chromium; Fedora: sudo dnf install chromium) and run make again." >&2; \
 	    exit 1; \
 	  fi; \
 	fi
@@ -48,11 +61,11 @@ lint: $(STAMP)
 	  from importlinter.cli import lint_imports_command; sys.argv = ['lint-imports', '--no-cache']; \
 	  sys.exit(lint_imports_command())"
 
-test: lint
+test: lint | chromium
 	$(BIN)/python -m pytest
 
 # the quick profile: operator verification and every validation case at a coarse resolution
-vv: $(STAMP)
+vv: $(STAMP) | chromium
 	$(BIN)/mpsval vv --profile quick --out reports/vv
 
 # kernels, then the solver at dx = 5 mm and the scaling series to 1.15 M particles: about 20 minutes

@@ -5,8 +5,8 @@
     mpsval info RUN_DIR                                              provenance and summary of a run
     mpsval export-vtk RUN_DIR [--every K]                            ParaView .vtp files + .pvd index
     mpsval plot RUN_DIR [--snapshot K ...]                           gauge pressures and snapshots as PNG
-    mpsval vv [--profile quick|full] [--out DIR] [--data-dir DIR] [--strict]   the V&V campaign + summary
-    mpsval report VV_DIR                                             rebuild summary and plots
+    mpsval vv [--profile quick|full] [--out DIR] [--data-dir DIR] [--strict]   the V&V campaign + report
+    mpsval report VV_DIR                                             rebuild the report (HTML, markdown, plots)
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def command_vv(args: argparse.Namespace) -> int:
         for line in failures:
             print(f"  {line}", flush=True)
     if args.strict and failures:
-        raise Failure(f"--strict: {len(failures)} gated check(s) not met (listed above and in {path.parent / 'summary.md'})")
+        raise Failure(f"--strict: {len(failures)} gated check(s) not met (listed above and in {path.parent / 'index.html'})")
     return 0
 
 
@@ -294,11 +294,11 @@ def parser() -> argparse.ArgumentParser:
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_run_commands(commands)
 
-    vv = commands.add_parser("vv", help="run the V&V campaign and write its archive, summary and plots",
+    vv = commands.add_parser("vv", help="run the V&V campaign and write its archive and report",
                              description="Operator verification (consistency ratios, convergence study, "
                                          "momentum invariants) and validation of the built-in cases against "
-                                         "experiment for every preset, written to DIR/vv.nc, DIR/summary.md, "
-                                         "DIR/plots/.")
+                                         "experiment for every preset, written to DIR/vv.nc, and the report "
+                                         "DIR/index.html, DIR/report.md, DIR/plots/.")
     vv.add_argument("--profile", choices=sorted(PROFILES), default="quick",
                     help="campaign size (default: quick, every validation case coarse: about 6 minutes on 2 "
                          "cores; full: the paper's resolution and one other, hours)")
@@ -311,8 +311,9 @@ def parser() -> argparse.ArgumentParser:
                          "it the series it holds are recorded as 'no reference series')")
     vv.set_defaults(handler=command_vv)
 
-    report = commands.add_parser("report", help="rebuild summary and plots from an existing V&V archive",
-                                 description="Reads VV_DIR/vv.nc only and rewrites VV_DIR/summary.md and plots.")
+    report = commands.add_parser("report", help="rebuild the report from an existing V&V archive",
+                                 description="Reads VV_DIR/vv.nc and the run archives it names, and rewrites "
+                                             "VV_DIR/index.html, VV_DIR/report.md and VV_DIR/plots/.")
     report.add_argument("vv_dir", type=Path, metavar="VV_DIR", help="directory holding vv.nc")
     report.set_defaults(handler=command_report)
     return top

@@ -20,17 +20,18 @@ def test_console_script_and_every_command_have_help():
         assert "usage: mpsval" in out.stdout
 
 
-def test_vv_writes_archive_summary_and_one_plot_per_operator(vv_run):
+def test_vv_writes_archive_report_and_one_plot_per_operator(vv_run):
     import xarray as xr
 
-    assert (vv_run / "vv.nc").is_file()
-    summary = (vv_run / "summary.md").read_text()
+    assert (vv_run / "vv.nc").is_file() and (vv_run / "index.html").is_file()
+    summary = (vv_run / "report.md").read_text()
     with xr.open_dataset(vv_run / "vv.nc", group="convergence") as conv:
         operators = conv.operator.values
     for name in operators:
         assert (vv_run / "plots" / f"convergence_{name}.png").stat().st_size > 0
         assert f"`{name}`" in summary
-    for heading in ("## Order checks", "## Consistency ratios", "## Convergence", "## Momentum conservation"):
+    for heading in ("## Summary", "## Provenance", "## Findings on the printed formulas", "### Order checks",
+                    "### Consistency ratios", "### Convergence", "## Momentum conservation"):
         assert heading in summary
 
 
@@ -39,7 +40,8 @@ def test_report_rebuilds_from_the_archive_alone(vv_run, tmp_path):
     copy.mkdir()
     shutil.copy(vv_run / "vv.nc", copy)
     assert cli.main(["report", str(copy)]) == 0
-    assert (copy / "summary.md").read_text() == (vv_run / "summary.md").read_text()
+    for name in ("report.md", "index.html"):
+        assert (copy / name).read_text() == (vv_run / name).read_text()
     assert sorted(p.name for p in (copy / "plots").iterdir()) == sorted(p.name for p in (vv_run / "plots").iterdir())
 
 

@@ -193,7 +193,7 @@ def test_validation_groups_round_trip_and_reach_the_report(vv_run, tmp_path):
     np.testing.assert_array_equal(exp.hu_kashiwagi_experiment_y.values, [0.348, 0.750])
     assert exp.hu_kashiwagi_experiment_y.attrs["citation"].startswith("Hu, C.H., Kashiwagi")
     assert cli.main(["report", str(out)]) == 0
-    summary = (out / "summary.md").read_text()
+    summary = (out / "report.md").read_text()
     assert "## Validation against experiment" in summary and "### dam-break-hu-kashiwagi" in summary
     assert "RECONSTRUCTION" in summary and "no reference series" in summary
 

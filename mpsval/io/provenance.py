@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -41,13 +42,15 @@ def git_commit() -> str:
 
 
 def provenance() -> dict[str, Any]:
-    """What produced a result: versions, commit, threads, command line, time (UTC)."""
+    """What produced a result: versions, commit, threads, machine, command line, time (UTC)."""
     max_threads, used_threads = kernels.threads()
     return {
         "mpsval_version": __version__,
         "git_commit": git_commit(),
         "omp_max_threads": max_threads,
         "omp_threads_used": used_threads,
+        "machine": f"{platform.node()}: {platform.system()} {platform.release()} {platform.machine()}, "
+                   f"{os.cpu_count()} logical CPUs",
         "argv": " ".join(sys.argv),
         "python_version": platform.python_version(),
         "numpy_version": np.__version__,

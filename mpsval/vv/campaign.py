@@ -2,8 +2,8 @@
 
 One run computes the consistency ratios, the convergence study and the momentum invariants, runs
 the validation cases (:mod:`mpsval.vv.validation`) for every preset at the profile's
-resolutions, writes them as the groups of one V&V archive (``vv.nc``) and builds the summary and
-plots from that archive alone (:mod:`mpsval.vv.report`), so `mpsval report` can rebuild them later.
+resolutions, writes them as the groups of one V&V archive (``vv.nc``) and builds the report
+(HTML, markdown and plots) from that archive alone (:mod:`mpsval.vv.report`), so `mpsval report` can rebuild them later.
 :func:`strict_failures` lists, from the archive, the gated checks that fail for an operator or a
 case that a preset uses (``mpsval vv --strict``).
 """
@@ -100,7 +100,7 @@ def strict_failures(tree: xr.DataTree) -> list[str]:
 
 
 def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_dir: Path | None = None) -> Path:
-    """Runs the campaign, writes ``out/vv.nc``, then the summary and plots; returns the archive.
+    """Runs the campaign, writes ``out/vv.nc``, then the report and plots; returns the archive.
     ``data_dir`` holds the experimental series (None: the validation records "no reference series"
     where it needs them)."""
     start = time.perf_counter()
@@ -123,8 +123,8 @@ def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_di
     options = {key: _plain(value) for key, value in asdict(profile).items()}
     options["data_dir"] = str(data_dir)
     path = archive.write_vv_archive(Path(out) / ARCHIVE_NAME, groups, profile.name, options)
-    report.write_report(path, Path(out))
-    log(f"wrote {path} and {Path(out) / report.SUMMARY_NAME} in {time.perf_counter() - start:.0f} s")
+    page = report.write_report(path, Path(out))
+    log(f"wrote {path}, {page} and {Path(out) / report.MARKDOWN_NAME} in {time.perf_counter() - start:.0f} s")
     return path
 
 

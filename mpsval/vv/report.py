@@ -1,92 +1,344 @@
-"""The V&V summary (markdown) and convergence plots (PNG), built from the V&V archive only.
+"""The V&V report: ``index.html`` and ``report.md`` with their figures in ``plots/``, built from the
+V&V archive (``vv.nc``) and the per-run task archives it names, and nothing else.
 
-Nothing here computes a result: every number comes from the archive, so `mpsval report` can
-rebuild the summary of any earlier campaign.
+Nothing here computes a result: every number comes from an archive, so `mpsval report` can rebuild
+the report of any earlier campaign. The sections, in this order (the case results come before the
+long operator tables):
+
+- summary: preset x check (the order checks of the operators a preset uses, and the gated validation
+  targets of each case), met / missed / no reference / run failed with the counts; each case's
+  section repeats its row of the matrix check by check, with the values;
+- provenance: version, commit, profile, options, machine, threads, and the wall time of every run;
+- the findings on the paper's printed formulas (Eqs. 14, 18, 25, 26) with the measured ratios;
+- validation, per case: runs, pressure histories with the experiment, snapshots coloured by
+  pressure, the metric table with the rule of each check;
+- solution verification: the GCI tables of ``/solution_verification/<case>``;
+- pressure quality: step noise and high-frequency RMS of every preset;
+- operator verification: order checks, consistency ratios, convergence tables and plots;
+- momentum conservation: table and plot.
+
+A task archive is one run's netCDF file (coords ``time``, ``gauge``, ``snapshot_time``,
+``particle``; ``pressure(time, gauge)``, ``snapshot_x/z/p(snapshot_time, particle)``,
+``snapshot_active``, ``kind``; attribute ``status``); ``/validation/<case>`` names it in
+``task_archive(preset, resolution)``, relative to the report's directory, with the plotting
+attributes ``history_gauges``, ``pressure_scale``, ``pressure_label``, ``time_scale``,
+``time_label`` and ``overlay_<gauge>`` (prefix of the experiment series in ``/experiment/<case>``).
+A missing, unreadable or failed run is written as text, never as an error.
 """
 
 from __future__ import annotations
 
+import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only; no display on the build machines
-import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 
 from mpsval.io.vv_archive import read_vv_archive
+from mpsval.vv import report_plots as plots
+from mpsval.vv.gci import CLASSES as GCI_CLASSES
+from mpsval.vv.report_document import Bullets, Cell, Document, Figure, Heading, Table, Text, html_page, markdown
 
-SUMMARY_NAME = "summary.md"
+HTML_NAME = "index.html"
+MARKDOWN_NAME = "report.md"
 PLOT_DIR = "plots"
+MATRIX_ID = "summary-matrix"
 CHECK_TEXT = {-1: "—", 0: "**MISS**", 1: "pass"}
+#: validation check flags (mpsval.vv.validation: NO_REFERENCE, REPORTED, MISSED, MET); the report
+#: does not import the validation module, which runs the method
+NO_REFERENCE, REPORTED, MISSED, MET = -2, -1, 0, 1
+VALIDATION_TEXT = {NO_REFERENCE: "no reference series", REPORTED: "reported", MISSED: "**MISSED**", MET: "met"}
+VALIDATION_STATUS = {NO_REFERENCE: "noref", REPORTED: "", MISSED: "missed", MET: "met"}
+FAILED_PREFIX = "failed:"
+#: metric names of the pressure-quality section (issue 12): step noise and high-frequency RMS
+PRESSURE_QUALITY = ("step_noise", "hf_rms")
 
 
 def write_report(archive_path: Path, out: Path) -> Path:
-    """Writes ``out/summary.md`` and ``out/plots/convergence_<operator>.png``."""
+    """Writes ``out/index.html``, ``out/report.md`` and the figures in ``out/plots/``; returns the
+    HTML file. Task archives are looked up relative to ``out``."""
+    out = Path(out)
     tree = read_vv_archive(archive_path)
-    conv = tree["convergence"].to_dataset()
-    cons = tree["conservation"].to_dataset()
-    plots = Path(out) / PLOT_DIR
-    plots.mkdir(parents=True, exist_ok=True)
-    plot_names = {name: plot_convergence(conv, name, plots / f"convergence_{name}.png").name
-                  for name in conv.operator.values}
-    lines = _header(tree.attrs, Path(archive_path).name)
-    lines += _gates(conv)
-    lines += _consistency(conv)
-    lines += _convergence(conv, plot_names)
-    lines += _conservation(cons)
-    lines += _validation(tree)
-    path = Path(out) / SUMMARY_NAME
-    path.write_text("\n".join(lines) + "\n")
+    (out / PLOT_DIR).mkdir(parents=True, exist_ok=True)
+    doc = Document("mpsval V&V report", build(tree, out, Path(archive_path).name))
+    (out / MARKDOWN_NAME).write_text(markdown(doc))
+    path = out / HTML_NAME
+    path.write_text(html_page(doc))
     return path
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+def build(tree: xr.DataTree, out: Path, archive_name: str) -> list:
+    """The blocks of the report; figures are written to ``out/plots`` on the way."""
+    conv = tree["convergence"].to_dataset() if "convergence" in tree else None
+    cons = tree["conservation"].to_dataset() if "conservation" in tree else None
+    validation = _groups(tree, "validation")
+    blocks = [Text(f"Profile `{tree.attrs.get('profile')}`, created {tree.attrs.get('date_created')} by "
+                   f"{tree.attrs.get('source')}. Every number below is read from `{archive_name}` and the run "
+                   "archives it names; `mpsval report DIR` rebuilds this page and `report.md` from them.")]
+    blocks += _summary(conv, validation)
+    blocks += _provenance(tree.attrs, archive_name, validation)
+    if conv is not None:
+        blocks += _findings(conv)
+    # the case results before the long operator tables
+    blocks += _validation(tree, validation, out)
+    blocks += _solution_verification(tree)
+    blocks += _pressure_quality(validation)
+    if conv is not None:
+        blocks += _operators(conv, out)
+    if cons is not None:
+        blocks += _conservation(cons, out)
+    return blocks
+
+
+def _groups(tree: xr.DataTree, name: str) -> dict[str, xr.Dataset]:
+    if name not in tree:
+        return {}
+    return {case: node.to_dataset() for case, node in sorted(tree[name].children.items())}
 
 
 def _number(value: float, spec: str) -> str:
     return "—" if not np.isfinite(value) else format(value, spec)
 
 
-def _header(attrs: dict, archive_name: str) -> list[str]:
-    return [
-        "# mpsval V&V summary", "",
-        f"- source: {attrs.get('source')}",
-        (f"- created: {attrs.get('date_created')}, profile `{attrs.get('profile')}`, OpenMP threads "
-        f"{attrs.get('omp_threads_used')} (of {attrs.get('omp_max_threads')})"),
-        (f"- archive: `{archive_name}` (groups `/convergence`, `/conservation`, `/validation/<case>`, "
-        f"`/experiment/<case>`); this file and the plots are rebuilt from it by `mpsval report`"),
-        f"- reference: {attrs.get('references')}", "",
-    ]
+def _run_status(ds: xr.Dataset, preset, dx) -> str:
+    return str(ds.status.sel(preset=preset, resolution=dx).item())
 
 
-def _dim_label(dim) -> str:
-    return f"{int(dim)}-D"
+def _one_line(status: str) -> str:
+    return status.splitlines()[0] if status else status
 
 
-def _gates(conv: xr.Dataset) -> list[str]:
+def _presets(conv: xr.Dataset | None, validation: dict[str, xr.Dataset]) -> list[str]:
+    names: dict[str, None] = {}
+    for ds in validation.values():
+        names.update(dict.fromkeys(str(p) for p in ds.preset.values))
+    if conv is not None and "used_by_presets" in conv:
+        for users in conv.used_by_presets.values:
+            names.update(dict.fromkeys(u.strip() for u in str(users).split(",") if u.strip()))
+    return list(names)
+
+
+# --- summary ------------------------------------------------------------------------------------------
+
+def _order_cell(conv: xr.Dataset, preset: str) -> Cell:
+    """The order checks of the operators that ``preset`` uses: met when every gated one passes."""
+    used = [op for op, users in zip(conv.operator.values, conv.used_by_presets.values, strict=True)
+            if preset in [u.strip() for u in str(users).split(",")]]
+    checks = conv.order_check.sel(operator=used).values if used else np.zeros(0)
+    gated, missed = int((checks >= 0).sum()), int((checks == 0).sum())
+    if gated == 0:
+        return Cell("no gated order check", "noref")
+    if missed:
+        return Cell(f"missed {missed} of {gated}", "missed")
+    return Cell(f"met {gated}/{gated}", "met")
+
+
+def _validation_cell(ds: xr.Dataset, k: int, m: int, r: int) -> Cell:
+    status = str(ds.status.values[m, r])
+    if status.startswith(FAILED_PREFIX):
+        return Cell(f"run {_one_line(status)}", "failed")
+    flag = int(ds.check.values[k, m, r])
+    sim, ref = float(ds.simulated.values[k, m, r]), float(ds.reference.values[k, m, r])
+    if flag == NO_REFERENCE:
+        text = f"no reference ({_number(sim, '.3g')})"
+    else:
+        text = f"{VALIDATION_TEXT[flag].strip('*').lower()} {_number(sim, '.3g')} (ref {_number(ref, '.3g')})"
+    if not int(ds.gated.values[k, m, r]):
+        return Cell(text + ", not gated", "reported")
+    return Cell(text, VALIDATION_STATUS[flag] or "reported")
+
+
+def _case_cell(ds: xr.Dataset, preset) -> Cell:
+    """All gated checks of one case for one preset, the worst first: a failed run, missed, no
+    reference, met."""
+    if preset not in ds.preset.values:
+        return Cell("not run")
+    m = list(ds.preset.values).index(preset)
+    failed = [str(s) for s in ds.status.values[m] if str(s).startswith(FAILED_PREFIX)]
+    if failed:
+        return Cell(f"run {_one_line(failed[0])}", "failed")
+    gated = ds.gated.values[:, m, :] == 1
+    checks = ds.check.values[:, m, :][gated]
+    if checks.size == 0:
+        return Cell("no gated check")
+    met, missed, no_reference = (int((checks == flag).sum()) for flag in (MET, MISSED, NO_REFERENCE))
+    if missed:
+        rest = [f"{n} {word}" for n, word in ((met, "met"), (no_reference, "no reference")) if n]
+        return Cell(f"missed {missed} of {checks.size}" + (f" ({', '.join(rest)})" if rest else ""), "missed")
+    if no_reference:
+        return Cell(f"no reference {no_reference} of {checks.size}" + (f" ({met} met)" if met else ""), "noref")
+    return Cell(f"met {met}/{checks.size}", "met")
+
+
+def _summary(conv: xr.Dataset | None, validation: dict[str, xr.Dataset]) -> list:
+    presets = _presets(conv, validation)
+    header = ["preset"]
+    columns = []
+    if conv is not None and "used_by_presets" in conv:
+        header.append("operator order checks")
+        columns.append(lambda preset: _order_cell(conv, preset))
+    for case, ds in validation.items():
+        if ds.gated.values.any():
+            header.append(case)
+            columns.append(lambda preset, ds=ds: _case_cell(ds, preset))
+    blocks = [Heading(2, "Summary")]
+    if len(header) == 1:
+        return blocks + [Text("The archive holds no gated check.")]
+    rows = [[preset] + [column(preset) for column in columns] for preset in presets]
+    return blocks + [
+        Text("Gated checks by preset: the order checks of the operators a preset uses (regular lattice) and the "
+             "gated validation targets of each case at every resolution. Green: all met; red: some missed; "
+             "blue-grey: some without a reference series (never a pass); orange: a run failed (its error). "
+             "Each case's section starts with its checks one by one, with the numbers."),
+        Table(header, rows, element_id=MATRIX_ID, matrix=True)]
+
+
+def _check_matrix(case: str, ds: xr.Dataset) -> list:
+    """Preset x gated check of one case: met / missed / no reference / failed with the value."""
+    several = ds.sizes["resolution"] > 1
+    header, columns = ["preset"], []
+    for k, metric in enumerate(ds.metric.values):
+        for r, dx in enumerate(ds.resolution.values):
+            if ds.gated.values[k, :, r].any():
+                header.append(f"`{metric}`" + (f", dx = {float(dx):g} m" if several else ""))
+                columns.append((k, r))
+    if not columns:
+        return []
+    rows = [[str(preset)] + [_validation_cell(ds, k, m, r) for k, r in columns] for m, preset in enumerate(ds.preset.values)]
+    return [Heading(4, "Gated checks"),
+            Text("Simulated value and reference; uncoloured: not gated for that preset (reported)."),
+            Table(header, rows, element_id=f"matrix-{case}", matrix=True)]
+
+
+# --- provenance ---------------------------------------------------------------------------------------
+
+def _options_items(text: str | None) -> list[str]:
+    if not text:
+        return ["campaign options: not recorded"]
+    try:
+        options = json.loads(text)
+    except (TypeError, ValueError):
+        return [f"campaign options: {text}"]
+    return [f"option `{key}`: {json.dumps(value, sort_keys=True)}" for key, value in sorted(options.items())]
+
+
+def _provenance(attrs: dict, archive_name: str, validation: dict[str, xr.Dataset]) -> list:
+    items = [f"mpsval {attrs.get('mpsval_version')}, git commit `{attrs.get('git_commit')}`",
+             f"profile `{attrs.get('profile')}`, created {attrs.get('date_created')}",
+             f"command: `{attrs.get('argv')}`",
+             f"machine: {attrs.get('machine', 'not recorded in this archive')}",
+             f"OpenMP threads used {attrs.get('omp_threads_used')} (of {attrs.get('omp_max_threads')})",
+             f"Python {attrs.get('python_version')}, numpy {attrs.get('numpy_version')}, xarray "
+             f"{attrs.get('xarray_version')}",
+             f"archive `{archive_name}`: {attrs.get('title')}; conventions {attrs.get('Conventions')}",
+             f"reference: {attrs.get('references')}"]
+    items += _options_items(attrs.get("campaign_options"))
+    blocks = [Heading(2, "Provenance"), Bullets(items)]
+    rows, total = [], 0.0
+    for case, ds in validation.items():
+        for dx in ds.resolution.values:
+            for preset in ds.preset.values:
+                seconds = float(ds.wall_seconds.sel(preset=preset, resolution=dx))
+                total += seconds if math.isfinite(seconds) else 0.0
+                rows.append([case, str(preset), f"{float(dx):g}", str(int(ds.steps.sel(preset=preset, resolution=dx))),
+                             _number(seconds, ".1f"), _status_cell(_run_status(ds, preset, dx))])
+    if rows:
+        blocks += [Heading(3, "Runs"), Text(f"Wall time of every validation run ({len(rows)} runs, {total:.0f} s in "
+                                            "all):"),
+                   Table(["case", "preset", "dx (m)", "steps", "wall (s)", "status"], rows)]
+    return blocks
+
+
+def _status_cell(status: str) -> Cell:
+    return Cell(_one_line(status), "failed" if status.startswith(FAILED_PREFIX) else "")
+
+
+# --- findings on the printed formulas -------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Finding:
+    """A printed formula of Gotoh & Khayyer (2008) whose lattice consistency ratio is not 1: the
+    registry operator that implements it as printed, the variant added, and the factor that turns
+    the operator's ratio into the formula's (Eq. 26 is +rho/(n0 dt) Dn/Dt of Eq. 25, where the
+    linearisation of Eq. 10 gives -rho/(n0 dt) Dn/Dt, so its ratio is minus that of Eq. 25)."""
+
+    equation: str
+    formula: str
+    printed: str
+    variant: str
+    factor: float = 1.0
+    explanation: str = ""
+
+
+FINDINGS = (
+    Finding("Eq. 14", "CMPS pressure gradient", "gradient_cmps", "gradient_cmps_corrected"),
+    Finding("Eq. 18", "SBV viscous term (kernel derivative)", "viscous_sbv", "viscous_sbv_normalised"),
+    Finding("Eq. 25", "Dn/Dt of the HS source against -n0 div u", "number_density_rate",
+            "number_density_rate_normalised"),
+    Finding("Eq. 26", "HS PPE source rho/(n0 dt) Dn/Dt against the linearised Eq. 10", "number_density_rate",
+            "number_density_rate_normalised", -1.0,
+            "printed: +rho/(n0 dt) Dn/Dt, the linearisation of Eq. 10: -rho/(n0 dt) Dn/Dt; the ratio is minus "
+            "that of Eq. 25 (compression gives suction). The variant `ppe_source = hs-normalised` takes the "
+            "physical sign and the normalised Dn/Dt (ratio of `number_density_rate_normalised`)."),
+)
+
+
+def _ratio_text(conv: xr.Dataset, op: str, dim, re, factor: float) -> str:
+    """The consistency ratio of ``op`` (times ``factor``), a range when it has several fields."""
+    checks = [c for c, o in zip(conv.consistency_check.values, conv.check_operator.values, strict=True) if o == op]
+    if not checks:
+        return "not in this archive"
+    values = factor * conv.consistency_ratio.sel(space_dim=dim, re_over_l0=re, consistency_check=checks).values
+    exact = float(conv.attrs.get("exact_ratio_tolerance", 1e-10))
+    values = np.where(abs(values) <= exact, 0.0, values)
+    low, high = float(np.min(values)), float(np.max(values))
+    return f"{low:.4g}" if abs(high - low) <= exact else f"{low:.4g} … {high:.4g}"
+
+
+def _findings(conv: xr.Dataset) -> list:
+    known = set(conv.operator.values)
+    settings = [(d, r) for d in conv.space_dim.values for r in conv.re_over_l0.values]
+    header = ["equation", "formula", "form", "operator"] + [f"{plots.dim_label(d)} re/l0={r:g}" for d, r in settings]
+    rows, notes = [], []
+    for f in FINDINGS:
+        for form, op, factor in (("as printed", f.printed, f.factor), ("variant", f.variant, 1.0)):
+            option = str(conv.option.sel(operator=op).item()) if op in known else "—"
+            rows.append([f.equation, f.formula, form, f"`{op}` ({option})"]
+                        + [_ratio_text(conv, op, d, r, factor) for d, r in settings])
+        note = f.explanation or (str(conv.note.sel(operator=f.printed).item()) if f.printed in known else "")
+        notes.append(f"{f.equation} ({f.formula}): {note}")
+    return [Heading(2, "Findings on the printed formulas"),
+            Text("Lattice consistency ratios (discrete / exact on the interior of the regular lattice for a polynomial "
+                 "field; 1 = consistent) of the formulas of Gotoh & Khayyer (2008) as printed and of the variant added "
+                 "for each; a range spans the fields of the check. From `/convergence` (`consistency_ratio`)."),
+            Table(header, rows), Bullets(notes)]
+
+
+# --- operator verification ------------------------------------------------------------------------------
+
+def _gates(conv: xr.Dataset) -> list:
     checks = conv.order_check
     passed, missed = int((checks == 1).sum()), int((checks == 0).sum())
-    lines = ["## Order checks", "",
-             (f"{passed + missed} gated cases (regular lattice): {passed} pass, {missed} miss. A case passes when "
-             "both observed orders (L2 and L-infinity, least squares over the three finest levels) lie in the "
-             "accepted range. Rules:"), ""]
-    lines += [f"- {rule}" for rule in dict.fromkeys(conv.order_rule.values.ravel())]
+    blocks = [Heading(3, "Order checks"),
+              Text(f"{passed + missed} gated cases (regular lattice): {passed} pass, {missed} miss. A case passes when "
+                   "both observed orders (L2 and L-infinity, least squares over the three finest levels) lie in the "
+                   "accepted range. Rules:"),
+              Bullets(list(dict.fromkeys(str(r) for r in conv.order_rule.values.ravel())))]
     if missed:
-        lines += ["", "Misses:", ""]
+        misses = []
         for index in zip(*np.nonzero(checks.values == 0), strict=False):
             case = checks[index]
             dim, op, distribution, re = (case[c].item() for c in ("space_dim", "operator", "distribution", "re_over_l0"))
             sel = {"space_dim": dim, "operator": op, "distribution": distribution, "re_over_l0": re}
-            lines.append(f"- `{op}` ({conv.option.sel(operator=op).item()}), {_dim_label(dim)}, {distribution}, "
-                         f"re/l0 = {re:g}: order L2 {_number(conv.observed_order_l2.sel(sel).item(), '.3f')}, "
-                         f"L-inf {_number(conv.observed_order_linf.sel(sel).item(), '.3f')}; accepted "
-                         f"{conv.order_min.sel(operator=op, distribution=distribution).item():g} to "
-                         f"{conv.order_max.sel(operator=op, distribution=distribution).item():g}")
-    return lines + [""]
+            misses.append(f"`{op}` ({conv.option.sel(operator=op).item()}), {plots.dim_label(dim)}, {distribution}, "
+                          f"re/l0 = {re:g}: order L2 {_number(conv.observed_order_l2.sel(sel).item(), '.3f')}, "
+                          f"L-inf {_number(conv.observed_order_linf.sel(sel).item(), '.3f')}; accepted "
+                          f"{conv.order_min.sel(operator=op, distribution=distribution).item():g} to "
+                          f"{conv.order_max.sel(operator=op, distribution=distribution).item():g}")
+        blocks += [Text("Misses:"), Bullets(misses)]
+    return blocks
 
 
 def _ratio_cell(ratio: float, residual: float, exact: float) -> str:
@@ -112,46 +364,41 @@ def _ratio_rows(conv: xr.Dataset, ratio: str, residual: str) -> list[list[str]]:
     return rows
 
 
-def _consistency(conv: xr.Dataset) -> list[str]:
-    header = ["operator", "field"] + [f"{_dim_label(d)} re/l0={r:g}" for d in conv.space_dim.values
+def _consistency(conv: xr.Dataset) -> list:
+    header = ["operator", "field"] + [f"{plots.dim_label(d)} re/l0={r:g}" for d in conv.space_dim.values
                                       for r in conv.re_over_l0.values]
-    lines = ["## Consistency ratios (regular lattice)", "",
-             ("discrete / exact on the interior of the regular lattice for polynomial fields (least-squares "
-             "factor; `± x` is the relative residual that no scalar factor explains). Exact values: gradient "
-             "of the linear scalar, Laplacian of the quadratic scalar, -n0 div u of the linear velocity for "
-             "Dn/Dt, div(2 nu S) of the quadratic velocities for the viscous terms (nu lap u when solenoidal)."),
-             ""]
-    lines += _table(header, _ratio_rows(conv, "consistency_ratio", "consistency_residual"))
-    lines += ["", "### Findings and what was done", ""]
     exact = float(conv.attrs["exact_ratio_tolerance"])
     inexact = abs(conv.consistency_ratio - 1.0) > exact
-    for op in conv.operator.values:
-        mine = conv.check_operator == op
-        if not bool((inexact & mine).any()):
-            continue
-        lines.append(f"- `{op}` ({conv.option.sel(operator=op).item()}): {conv.note.sel(operator=op).item()}")
-    lines += ["", "### Positions that are not binary fractions", "",
-              ("The same ratios on a lattice whose spacing is not a binary fraction (unit box): neighbours at "
-              "exactly r = re (re/l0 = 4) then enter or not by round-off. Rows that differ from the table "
-              "above:"), ""]
+    notes = [f"`{op}` ({conv.option.sel(operator=op).item()}): {conv.note.sel(operator=op).item()}"
+             for op in conv.operator.values if bool((inexact & (conv.check_operator == op)).any())]
     differs = (abs(conv.rounded_consistency_ratio - conv.consistency_ratio) > exact) | \
               (conv.rounded_consistency_residual > exact + conv.consistency_residual)
-    rows = [row for row, check in zip(_ratio_rows(conv, "rounded_consistency_ratio", "rounded_consistency_residual"),
-                                      conv.consistency_check.values, strict=False)
-            if bool(differs.sel(consistency_check=check).any())]
-    lines += _table(header, rows) if rows else ["none."]
-    return lines + [""]
+    rounded = [row for row, check in zip(_ratio_rows(conv, "rounded_consistency_ratio", "rounded_consistency_residual"),
+                                         conv.consistency_check.values, strict=False)
+               if bool(differs.sel(consistency_check=check).any())]
+    return [Heading(3, "Consistency ratios (regular lattice)"),
+            Text("discrete / exact on the interior of the regular lattice for polynomial fields (least-squares "
+                 "factor; `± x` is the relative residual that no scalar factor explains). Exact values: gradient "
+                 "of the linear scalar, Laplacian of the quadratic scalar, -n0 div u of the linear velocity for "
+                 "Dn/Dt, div(2 nu S) of the quadratic velocities for the viscous terms (nu lap u when solenoidal)."),
+            Table(header, _ratio_rows(conv, "consistency_ratio", "consistency_residual")),
+            Heading(4, "Operators whose ratio is not 1, and what was done"), Bullets(notes),
+            Heading(4, "Positions that are not binary fractions"),
+            Text("The same ratios on a lattice whose spacing is not a binary fraction (unit box): neighbours at "
+                 "exactly r = re (re/l0 = 4) then enter or not by round-off. Rows that differ from the table above:"),
+            Table(header, rounded) if rounded else Text("none.")]
 
 
-def _convergence(conv: xr.Dataset, plot_names: dict[str, str]) -> list[str]:
-    lines = ["## Convergence", "",
-             (f"Relative errors over interior particles (farther than {conv.attrs.get('edge_margin')} from the "
-             f"faces of the box {conv.attrs.get('box')}), refinement at fixed re/l0. Distributions skipped: "
-             f"{conv.attrs.get('distributions_skipped')}."), ""]
+def _convergence(conv: xr.Dataset, out: Path) -> list:
+    blocks = [Heading(3, "Convergence"),
+              Text(f"Relative errors over interior particles (farther than {conv.attrs.get('edge_margin')} from the "
+                   f"faces of the box {conv.attrs.get('box')}), refinement at fixed re/l0. Distributions skipped: "
+                   f"{conv.attrs.get('distributions_skipped')}.")]
     for op in conv.operator.values:
         one = conv.sel(operator=op)
-        lines += [f"### `{op}`: {one.option.item()}, {one.equation.item()}", "",
-                  f"Field: {one.field.item()}. ![{op}]({PLOT_DIR}/{plot_names[op]})", ""]
+        figure = plots.plot_convergence(conv, op, out / PLOT_DIR / f"convergence_{op}.png")
+        blocks += [Heading(4, f"`{op}`: {one.option.item()}, {one.equation.item()}"), Text(f"Field: {one.field.item()}."),
+                   Figure(f"{PLOT_DIR}/{figure.name}", f"{op}: L2 error against l0 with order-1 and order-2 guides")]
         for dim in conv.space_dim.values:
             header = ["dim", "distribution", "re/l0"] + [f"L2 N={n}" for n in one.per_side.sel(space_dim=dim).values] \
                 + ["L-inf finest", "order L2", "order L-inf", "expected", "accepted", "check"]
@@ -161,119 +408,256 @@ def _convergence(conv: xr.Dataset, plot_names: dict[str, str]) -> list[str]:
                     case = one.sel(space_dim=dim, distribution=distribution, re_over_l0=re)
                     low, high = case.order_min.item(), case.order_max.item()
                     accepted = "—" if math.isnan(low) else f"{low:g}–{high:g}"
-                    rows.append([_dim_label(dim), str(distribution), f"{re:g}"]
+                    flag = int(case.order_check.item())
+                    rows.append([plots.dim_label(dim), str(distribution), f"{re:g}"]
                                 + [_number(e, ".2e") for e in case.error_l2.values]
                                 + [_number(case.error_linf.values[-1], ".2e"),
                                    _number(case.observed_order_l2.item(), ".2f"),
                                    _number(case.observed_order_linf.item(), ".2f"),
                                    _number(case.expected_order.item(), ".0f"), accepted,
-                                   CHECK_TEXT[int(case.order_check.item())]])
-            lines += _table(header, rows) + [""]
-    return lines
+                                   Cell(CHECK_TEXT[flag], {1: "met", 0: "missed"}.get(flag, ""))])
+            blocks.append(Table(header, rows))
+    return blocks
 
 
-def _conservation(cons: xr.Dataset) -> list[str]:
+def _operators(conv: xr.Dataset, out: Path) -> list:
+    return [Heading(2, "Operator verification")] + _gates(conv) + _consistency(conv) + _convergence(conv, out)
+
+
+# --- conservation ---------------------------------------------------------------------------------------
+
+def _conservation(cons: xr.Dataset, out: Path) -> list:
     bound = float(cons.conserved_bound)
-    lines = ["## Momentum conservation (random clouds)", "",
-             (f"|sum F_i| / sum |F_i| and |sum r_i x F_i| / sum |r_i| |F_i| on a random cloud "
-             f"({cons.attrs.get('cloud')}), re/l0 = {cons.attrs.get('re_over_l0')}; conserved means <= {bound:g}. "
-             "The standard gradient is the negative control."), ""]
     rows = []
     for dim in cons.space_dim.values:
         for method in cons.method.values:
             one = cons.sel({"space_dim": dim, "method": method})
-            linear, angular = one.pairwise_linear_momentum.item(), one.pairwise_angular_momentum.item()
             pairs = ("antisymmetric" if one.pairs_antisymmetric.item() else "not antisymmetric") + \
                     (", radial" if one.pairs_radial.item() else "")
-            def verdict(x):
-                return "conserved" if x <= bound else "not conserved"
             extra = str(one.with_options.item()) if "with_options" in one else ""
-            rows.append([_dim_label(dim), f"{one.concern.item()} = {one.option_value.item()}" + (f", {extra}" if extra else ""),
-                         str(int(one.particles.item())), f"{linear:.2e} ({verdict(linear)})",
-                         f"{angular:.2e} ({verdict(angular)})", pairs])
-    return lines + _table(["dim", "method", "particles", "linear", "angular", "pair forces"], rows) + [""]
+            cells = []
+            for value in (one.pairwise_linear_momentum.item(), one.pairwise_angular_momentum.item()):
+                conserved = value <= bound
+                cells.append(Cell(f"{value:.2e} ({'conserved' if conserved else 'not conserved'})",
+                                  "" if conserved else "reported"))
+            rows.append([plots.dim_label(dim), f"{one.concern.item()} = {one.option_value.item()}" + (f", {extra}" if extra else ""),
+                         str(int(one.particles.item())), *cells, pairs])
+    figure = plots.plot_momentum(cons, out / PLOT_DIR / "momentum.png")
+    return [Heading(2, "Momentum conservation"),
+            Text(f"|sum F_i| / sum |F_i| and |sum r_i x F_i| / sum |r_i| |F_i| on a random cloud "
+                 f"({cons.attrs.get('cloud')}), re/l0 = {cons.attrs.get('re_over_l0')}; conserved means <= {bound:g}. "
+                 "The standard gradient is the negative control."),
+            Table(["dim", "method", "particles", "linear", "angular", "pair forces"], rows),
+            Figure(f"{PLOT_DIR}/{figure.name}", "pairwise momentum sums of every method (exact zeros drawn at the "
+                   "left edge), dashed: the conserved bound")]
 
 
-def plot_convergence(conv: xr.Dataset, op: str, path: Path) -> Path:
-    """Log-log L2 error against l0 for every distribution and re/l0, one panel per dimension, with
-    order-1 and order-2 slope guides through the finest regular-lattice error."""
-    one = conv.sel(operator=op)
-    dims = one.space_dim.values
-    fig, axes = plt.subplots(1, len(dims), figsize=(5.5 * len(dims), 4.4), squeeze=False)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    styles = ["-", "--", ":"]
-    for ax, dim in zip(axes[0], dims, strict=False):
-        l0 = one.l0.sel(space_dim=dim).values
-        for g, distribution in enumerate(one.distribution.values):
-            for r, re in enumerate(one.re_over_l0.values):
-                errors = one.error_l2.sel(space_dim=dim, distribution=distribution, re_over_l0=re).values
-                shown = np.isfinite(errors) & (errors > 0.0)
-                if shown.any():
-                    ax.loglog(l0[shown], errors[shown], styles[r % len(styles)], marker="o", markersize=3,
-                              color=colours[g % len(colours)], label=f"{distribution}, re/l0={re:g}")
-        anchor = one.error_l2.sel(space_dim=dim, distribution="regular").values[:, -1]
-        anchor = anchor[np.isfinite(anchor) & (anchor > 0.0)]
-        if anchor.size:
-            level = float(np.exp(np.log(anchor).mean()))
-            for order in (1, 2):
-                ax.loglog(l0, level * (l0 / l0[-1]) ** order, color="0.5", linewidth=0.8)
-                ax.annotate(f"order {order}", (l0[0], level * (l0[0] / l0[-1]) ** order), fontsize=7, color="0.4")
-        ax.set_xlabel("l0")
-        ax.set_ylabel("relative L2 error")
-        ax.set_title(f"{_dim_label(dim)}: {op}", fontsize=9)
-        ax.grid(True, which="both", linewidth=0.3)
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7, frameon=False)
-    fig.suptitle(f"{one.option.item()} ({one.equation.item()})", fontsize=10)
-    fig.tight_layout(rect=(0, 0.14, 1, 0.95))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+# --- validation -----------------------------------------------------------------------------------------
+
+def read_task(out: Path, ds: xr.Dataset, preset, dx) -> tuple[xr.Dataset | None, str]:
+    """(task archive, "") of one run, or (None, why not) when the archive names none, the file is
+    missing or unreadable, or it lacks the pressure series."""
+    if "task_archive" not in ds:
+        return None, "the V&V archive names no task archives"
+    relative = str(ds.task_archive.sel(preset=preset, resolution=dx).item())
+    if not relative:
+        return None, "no task archive"
+    path = Path(out) / relative
+    if not path.is_file():
+        return None, f"task archive `{relative}` is missing"
+    try:
+        task = xr.load_dataset(path)
+    except (OSError, ValueError, KeyError, RuntimeError) as error:
+        return None, f"task archive `{relative}` is unreadable ({type(error).__name__}: {_one_line(str(error))})"
+    if "pressure" not in task or "gauge" not in task.coords:
+        return None, f"task archive `{relative}` holds no pressure series"
+    return task, ""
 
 
-#: validation check flags (mpsval.vv.validation: NO_REFERENCE, REPORTED, MISSED, MET)
-VALIDATION_TEXT = {-2: "no reference series", -1: "reported", 0: "**MISSED**", 1: "met"}
+def _history_style(ds: xr.Dataset, experiment: xr.Dataset | None, tasks: list[xr.Dataset]) -> plots.HistoryStyle:
+    gauges = str(ds.attrs.get("history_gauges", "")).split() or list(dict.fromkeys(
+        str(g) for task in tasks for g in task.gauge.values))
+    overlays = {}
+    for gauge in gauges:
+        prefix = ds.attrs.get(f"overlay_{gauge}")
+        if prefix and experiment is not None and f"{prefix}_x" in experiment and f"{prefix}_y" in experiment:
+            overlays[gauge] = (experiment[f"{prefix}_x"].values, experiment[f"{prefix}_y"].values)
+    return plots.HistoryStyle(gauges, float(ds.attrs.get("pressure_scale", 1.0)),
+                              str(ds.attrs.get("pressure_label", "p (Pa)")), float(ds.attrs.get("time_scale", 1.0)),
+                              str(ds.attrs.get("time_label", "t (s)")), overlays)
 
 
-def _validation(tree) -> list[str]:
-    """One table per validation case: metric x preset x resolution with simulated, reference,
-    error and check; then the rules and the case's reference status."""
-    if "validation" not in tree:
-        return ["## Validation against experiment", "", "not run in this campaign.", ""]
-    lines = ["## Validation against experiment", "",
-             ("Each row: a metric of one preset at one resolution (dx). `met` / `**MISSED**`: a metric with a "
-              "target; `reported`: no target; `no reference series`: the reference is not available (never a "
-              "pass). Gated rows (`gate` = yes) are the targets the issues state; `mpsval vv --strict` fails "
-              "unless they are met."), ""]
-    for name, node in sorted(tree["validation"].children.items()):
-        ds = node.to_dataset()
-        lines += [f"### {name}", "", f"{ds.attrs.get('note', '')}. Reference status: "
-                  f"{ds.attrs.get('reference_status', '')}; t_end = {ds.attrs.get('t_end')} s.", ""]
-        if "experiment" in tree and name in tree["experiment"].children:
-            exp = tree["experiment"][name].attrs
-            for key in ("reason", "time_origin_check"):
-                if exp.get(key):
-                    lines += [f"- {key.replace('_', ' ')}: {exp[key]}"]
-            lines.append("")
+
+def _run_label(preset: str, task: xr.Dataset) -> str:
+    status = str(task.attrs.get("status", "complete"))
+    return f"{preset} (run failed)" if status.startswith(FAILED_PREFIX) else preset
+
+
+def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: Path) -> list:
+    """Pressure histories and snapshots of every resolution, or why they are absent."""
+    blocks, absent = [], []
+    for dx in ds.resolution.values:
+        tasks = {}
+        for preset in ds.preset.values:
+            task, why = read_task(out, ds, preset, dx)
+            if task is None:
+                absent.append(f"{preset}, dx = {float(dx):g} m: {why}")
+            else:
+                tasks[str(preset)] = task
+                status = str(task.attrs.get("status", "complete"))
+                if status.startswith(FAILED_PREFIX):
+                    absent.append(f"{preset}, dx = {float(dx):g} m: run {_one_line(status)} (its record up to the "
+                                  "failure is drawn)")
+        if not tasks:
+            continue
+        style = _history_style(ds, experiment, list(tasks.values()))
+        stem = f"{case}_dx{float(dx):g}"
+        labelled = {_run_label(p, t): t for p, t in tasks.items()}
+        history = plots.plot_pressure_history(labelled, style, f"{case}, dx = {float(dx):g} m",
+                                              out / PLOT_DIR / f"history_{stem}.png")
+        overlaid = ", ".join(f"{g}: `{ds.attrs.get(f'overlay_{g}')}`" for g in style.overlays) or "none"
+        blocks += [Heading(4, f"Pressure histories, dx = {float(dx):g} m"),
+                   Figure(f"{PLOT_DIR}/{history.name}", f"{style.pressure_label} against {style.time_label} at the "
+                          f"gauges {', '.join(style.gauges)} for every preset; experiment overlaid ({overlaid})")]
+        with_snapshots = {p: t for p, t in labelled.items() if "snapshot_p" in t and t.sizes.get("snapshot_time", 0)}
+        if with_snapshots:
+            snaps = plots.plot_snapshots(with_snapshots, style.pressure_scale, style.pressure_label,
+                                         f"{case}, dx = {float(dx):g} m", out / PLOT_DIR / f"snapshots_{stem}.png")
+            blocks += [Heading(4, f"Snapshots, dx = {float(dx):g} m"),
+                       Figure(f"{PLOT_DIR}/{snaps.name}", f"fluid particles coloured by {style.pressure_label} at the "
+                              "snapshot instants (grey: walls, dummies, and fluid that left the flow)")]
+        else:
+            blocks.append(Text(f"No snapshots in the task archives at dx = {float(dx):g} m."))
+    if absent:
+        blocks += [Text("Runs without a drawn record:"), Bullets(absent)]
+    return blocks
+
+
+def _metric_cell(ds: xr.Dataset, k: int, m: int, r: int) -> Cell:
+    """simulated vs reference (error), the check, and [gated] where an issue states the target."""
+    status = str(ds.status.values[m, r])
+    if status.startswith(FAILED_PREFIX):
+        return Cell(f"run {_one_line(status)}", "failed")
+    flag = int(ds.check.values[k, m, r])
+    text = _number(float(ds.simulated.values[k, m, r]), ".4g")
+    if flag != NO_REFERENCE:
+        text += (f" vs {_number(float(ds.reference.values[k, m, r]), '.4g')} "
+                 f"({_number(float(ds.error.values[k, m, r]), '+.3g')})")
+    text += f": {VALIDATION_TEXT[flag]}" + (" [gated]" if int(ds.gated.values[k, m, r]) else "")
+    return Cell(text, VALIDATION_STATUS[flag])
+
+
+def _metric_table(ds: xr.Dataset) -> list:
+    rows = [[f"`{metric}`", str(ds.unit.values[k]), f"{float(dx):g}"]
+            + [_metric_cell(ds, k, m, r) for m in range(ds.sizes["preset"])]
+            for k, metric in enumerate(ds.metric.values) for r, dx in enumerate(ds.resolution.values)]
+    rules = [f"`{metric}` [{ds.unit.values[k]}]: {ds.rule.values[k]} (reference: {ds.reference_source.values[k]})"
+             for k, metric in enumerate(ds.metric.values)]
+    return [Heading(4, "Metrics"),
+            Text("Each cell: simulated vs reference (error = simulated - reference) and the check; [gated]: a target "
+                 "an issue states."),
+            Table(["metric", "unit", "dx (m)", *map(str, ds.preset.values)], rows),
+            Text("Rules:"), Bullets(rules)]
+
+
+def _validation(tree: xr.DataTree, validation: dict[str, xr.Dataset], out: Path) -> list:
+    blocks = [Heading(2, "Validation against experiment")]
+    if not validation:
+        return blocks + [Text("not run in this campaign.")]
+    blocks.append(Text("Metrics of every preset at every resolution (dx). `met` / `**MISSED**`: a metric with a "
+                       "target; `reported`: no target; `no reference series`: the reference is not available (never "
+                       "a pass). Gated targets are those the issues state; `mpsval vv --strict` fails unless they "
+                       "are met."))
+    experiments = _groups(tree, "experiment")
+    for case, ds in validation.items():
+        experiment = experiments.get(case)
+        blocks += [Heading(3, case), Text(f"{ds.attrs.get('note', '')}. Reference status: "
+                                          f"{ds.attrs.get('reference_status', '')}; t_end = {ds.attrs.get('t_end')} s.")]
+        if experiment is not None:
+            facts = [f"{key.replace('_', ' ')}: {experiment.attrs[key]}" for key in ("reason", "time_origin_check")
+                     if experiment.attrs.get(key)]
+            if facts:
+                blocks.append(Bullets(facts))
         runs = [[str(p), f"{float(r):g}", str(int(ds.steps.sel(preset=p, resolution=r))),
-                 _number(float(ds.wall_seconds.sel(preset=p, resolution=r)), ".1f"),
-                 str(ds.status.sel(preset=p, resolution=r).item())]
+                 _number(float(ds.wall_seconds.sel(preset=p, resolution=r)), ".1f"), _status_cell(_run_status(ds, p, r))]
                 for r in ds.resolution.values for p in ds.preset.values]
-        lines += _table(["preset", "dx (m)", "steps", "wall (s)", "status"], runs) + [""]
+        blocks += _check_matrix(case, ds)
+        blocks.append(Table(["preset", "dx (m)", "steps", "wall (s)", "status"], runs))
+        blocks += _run_figures(case, ds, experiment, out)
+        blocks += _metric_table(ds)
+    return blocks
+
+
+# --- solution verification ------------------------------------------------------------------------------
+
+def _gci_value(ds: xr.Dataset, name: str, preset, quantity):
+    var = ds[name]
+    sel = {"quantity": quantity} | ({"preset": preset} if "preset" in var.dims else {})
+    return var.sel(sel).item()
+
+
+def _gci_row(ds: xr.Dataset, preset, quantity) -> list:
+    def value(name):
+        return _gci_value(ds, name, preset, quantity)
+
+    kind = GCI_CLASSES[int(value("convergence_class"))]
+    status = {"monotonic": "", "oscillatory": "reported"}.get(kind, "noref")
+    unsettled = "" if int(value("order_converged")) or kind in ("divergent", "converged") else \
+        ", order iteration did not settle"
+    return [str(preset) if preset is not None else "—", f"`{quantity}`", str(value("quantity_units")),
+            " / ".join(_number(float(value(h)), ".4g") for h in ("h1", "h2", "h3")),
+            *(_number(float(value(n)), ".4g") for n in ("phi1", "phi2", "phi3", "convergence_ratio")),
+            Cell(kind + unsettled, status), _number(float(value("observed_order")), ".3g"),
+            _number(float(value("phi_ext21")), ".4g"), _number(100 * float(value("e_a21")), ".3g"),
+            _number(100 * float(value("gci_fine21")), ".3g")]
+
+
+def _solution_verification(tree: xr.DataTree) -> list:
+    blocks = [Heading(2, "Solution verification (GCI)")]
+    studies = _groups(tree, "solution_verification")
+    if not studies:
+        return blocks + [Text("Not computed in this campaign (the archive has no `/solution_verification` group).")]
+    blocks.append(Text("Three-grid Grid Convergence Index (Celik et al. 2008): fine, medium and coarse values "
+                       "phi1, phi2, phi3 at h1 < h2 < h3; R = eps21/eps32; p the observed order; GCI_fine21 and "
+                       "e_a21 in per cent. Oscillatory studies are flagged; divergent and converged ones have no "
+                       "order (—), and the procedure then gives no uncertainty."))
+    header = ["preset", "quantity", "units", "h1 / h2 / h3 (m)", "phi1", "phi2", "phi3", "R", "class", "p",
+              "phi_ext21", "e_a21 %", "GCI_fine21 %"]
+    for case, ds in studies.items():
+        presets = ds.preset.values if "preset" in ds.dims else [None]
+        rows = [_gci_row(ds, preset, quantity) for preset in presets for quantity in ds.quantity.values]
+        blocks += [Heading(3, case), Table(header, rows)]
+    return blocks
+
+
+# --- pressure quality -----------------------------------------------------------------------------------
+
+def _pressure_quality(validation: dict[str, xr.Dataset]) -> list:
+    blocks = [Heading(2, "Pressure quality"),
+              Text("Step noise (std of step-to-step differences over the mean) and high-frequency RMS (RMS minus a 10 "
+                   "ms centred average) of the gauge pressure, and their ranks among the presets where a case states "
+                   "the paper's order (1 = quietest; the reference is the expected rank). Windows and units: the rules "
+                   "of each case's metrics.")]
+    found = False
+    for case, ds in validation.items():
+        chosen = [k for k, metric in enumerate(ds.metric.values) if any(q in str(metric) for q in PRESSURE_QUALITY)]
+        if not chosen:
+            continue
+        found = True
         rows = []
-        for k, metric in enumerate(ds.metric.values):
+        for k in chosen:
             for r, dx in enumerate(ds.resolution.values):
-                for m, preset in enumerate(ds.preset.values):
-                    rows.append([f"`{metric}`", str(preset), f"{float(dx):g}",
-                                 _number(float(ds.simulated.values[k, m, r]), ".4g"),
-                                 _number(float(ds.reference.values[k, m, r]), ".4g"),
-                                 _number(float(ds.error.values[k, m, r]), "+.3g"),
-                                 "yes" if int(ds.gated.values[k, m, r]) else "",
-                                 VALIDATION_TEXT[int(ds.check.values[k, m, r])]])
-        lines += _table(["metric", "preset", "dx (m)", "simulated", "reference", "error", "gate", "check"], rows)
-        lines += ["", "Rules:", ""]
-        lines += [f"- `{metric}` [{ds.unit.values[k]}]: {ds.rule.values[k]} (reference: {ds.reference_source.values[k]})"
-                  for k, metric in enumerate(ds.metric.values)]
-        lines.append("")
-    return lines
+                cells = []
+                for m in range(ds.sizes["preset"]):
+                    status = str(ds.status.values[m, r])
+                    if status.startswith(FAILED_PREFIX):
+                        cells.append(Cell("run failed", "failed"))
+                        continue
+                    flag = int(ds.check.values[k, m, r])
+                    text = _number(float(ds.simulated.values[k, m, r]), ".4g")
+                    if flag in (MET, MISSED):
+                        text += f" (expected {_number(float(ds.reference.values[k, m, r]), '.4g')})"
+                    cells.append(Cell(text, VALIDATION_STATUS[flag] if flag in (MET, MISSED) else ""))
+                rows.append([f"`{ds.metric.values[k]}`", f"{float(dx):g}", str(ds.unit.values[k]), *cells])
+        blocks += [Heading(3, case), Table(["metric", "dx (m)", "unit", *map(str, ds.preset.values)], rows)]
+    return blocks if found else blocks + [Text("No pressure-quality metric in this archive.")]

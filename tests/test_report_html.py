@@ -1,0 +1,373 @@
+"""The V&V report (issue 14, items 3 and 5): index.html and report.md from a small synthetic
+archive, rendered in a real headless browser (Debian's chromium, installed by `make test`)."""
+
+import html.parser
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from mpsval.io.vv_archive import read_vv_archive, write_vv_archive
+from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
+from mpsval.vv import gci, report
+from mpsval.vv.report_document import MATRIX_COLOURS
+
+PRESETS = ("mps", "cmps", "cmps-hs")
+#: the operators of the findings and the Laplacian: a few convergence plots keep the test quick
+VERIFIED = ("gradient_cmps", "gradient_cmps_corrected", "viscous_sbv", "viscous_sbv_normalised", "number_density_rate",
+            "number_density_rate_normalised", "laplacian")
+FAILURE = "failed: pressure solve did not converge at step 12 (info 3)"
+RHO_G_H = 1000.0 * 9.81 * 0.3
+#: (metric, gated, simulated, reference, check) of the synthetic case per preset; cmps-hs failed
+CASE_A = {
+    "impact_time": (1, {"mps": (2.10, 2.12, 1), "cmps": (2.30, 2.12, 0)}),
+    "plateau_mean": (1, {"mps": (0.70, math.nan, -2), "cmps": (0.71, math.nan, -2)}),
+    "step_noise": (0, {"mps": (0.031, math.nan, -2), "cmps": (0.012, math.nan, -2)}),
+    "hf_rms_rank": (1, {"mps": (2.0, 3.0, 0), "cmps": (1.0, 2.0, 0)}),
+}
+
+
+def task_archive(path: Path, case: str, preset: str, dx: float, status: str = "complete") -> Path:
+    """A task archive of the layout the campaign writes: two gauges, two snapshots."""
+    time = np.linspace(0.0, 1.0, 101)
+    gauges = ["sensor1", "sensor2"]
+    pressure = RHO_G_H * np.stack([np.clip(np.sin(np.pi * time), 0, None), 0.5 * time], axis=1)
+    kind = np.array([KIND_FLUID] * 120 + [KIND_WALL] * 30 + [KIND_DUMMY] * 10, dtype=np.int8)
+    rng = np.random.default_rng(len(preset))
+    x = rng.uniform(0, 1, (2, kind.size)).astype(np.float32)
+    z = rng.uniform(0, 0.3, (2, kind.size)).astype(np.float32)
+    active = np.ones((2, kind.size), dtype=np.int8)
+    active[1, :5] = 0
+    ds = xr.Dataset(
+        {"pressure": (("time", "gauge"), pressure, {"units": "Pa"}),
+         "pressure_nearest_wall": (("time", "gauge"), 1.1 * pressure, {"units": "Pa"}),
+         "gauge_x": ("gauge", [1.0, 1.0]), "gauge_z": ("gauge", [0.01, 0.1]),
+         "snapshot_x": (("snapshot_time", "particle"), x), "snapshot_z": (("snapshot_time", "particle"), z),
+         "snapshot_p": (("snapshot_time", "particle"), (RHO_G_H * (0.3 - z) / 0.3).astype(np.float32)),
+         "snapshot_active": (("snapshot_time", "particle"), active),
+         "kind": ("particle", kind, {"flag_values": np.array([KIND_FLUID, KIND_WALL, KIND_DUMMY], dtype=np.int8),
+                                     "flag_meanings": "fluid wall dummy"})},
+        coords={"time": time, "gauge": gauges, "snapshot_time": [0.2, 0.6], "particle": np.arange(kind.size)},
+        attrs={"case": case, "preset": preset, "dx": dx, "t_end": 1.0, "status": status, "wall_seconds": 3.0,
+               "steps": time.size, "rho": 1000.0})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(path)
+    return path
+
+
+def validation_group(case: str, rows: dict, resolutions=(0.02,), status=None, tasks=None, **attrs) -> xr.Dataset:
+    """A /validation/<case> group as mpsval.vv.validation writes it, from ``rows``."""
+    metrics = list(rows)
+    shape = (len(metrics), len(PRESETS), len(resolutions))
+    simulated, reference = np.full(shape, np.nan), np.full(shape, np.nan)
+    check = np.full(shape, -1, dtype=np.int8)
+    gated = np.zeros(shape, dtype=np.int8)
+    for k, (gate, values) in enumerate(rows.values()):
+        gated[k] = gate
+        for m, preset in enumerate(PRESETS):
+            if preset in values:
+                simulated[k, m, :], reference[k, m, :], check[k, m, :] = values[preset]
+    status = np.array(status if status is not None else [["ok"] * len(resolutions)] * len(PRESETS))
+    ds = xr.Dataset({
+        "simulated": (("metric", "preset", "resolution"), simulated),
+        "reference": (("metric", "preset", "resolution"), reference),
+        "error": (("metric", "preset", "resolution"), simulated - reference),
+        "check": (("metric", "preset", "resolution"), check),
+        "gated": (("metric", "preset", "resolution"), gated),
+        "rule": ("metric", [f"rule of {m}" for m in metrics]),
+        "unit": ("metric", ["1"] * len(metrics)),
+        "reference_source": ("metric", ["synthetic"] * len(metrics)),
+        "wall_seconds": (("preset", "resolution"), np.full(shape[1:], 3.0)),
+        "steps": (("preset", "resolution"), np.full(shape[1:], 101)),
+        "status": (("preset", "resolution"), status),
+    }, coords={"metric": metrics, "preset": list(PRESETS), "resolution": list(resolutions)},
+        attrs={"case": case, "note": f"synthetic {case}", "t_end": 1.0, "profile": "test",
+               "reference_status": "reference series present", **attrs})
+    if tasks is not None:
+        ds["task_archive"] = (("preset", "resolution"), np.array(tasks))
+    return ds
+
+
+def gci_group(case: str) -> xr.Dataset:
+    per_preset = []
+    for offset in (0.0, 0.1):
+        results = {"impact_peak": gci.grid_convergence_index((0.005, 0.01, 0.02), (1.0 + offset, 1.1 + offset, 1.5)),
+                   "plateau_mean": gci.grid_convergence_index((0.005, 0.01, 0.02), (0.7, 0.72, 0.68))}
+        per_preset.append(gci.solution_verification_dataset(results, {"impact_peak": "1", "plateau_mean": "1"}, case))
+    return xr.concat(per_preset, dim=xr.DataArray(["mps", "cmps"], dims="preset"), data_vars="all", coords="minimal",
+                     compat="override")
+
+
+def synthetic_vv_dir(out: Path, verification: Path, with_gci: bool = True) -> Path:
+    """A V&V directory: the /convergence and /conservation of ``verification`` (a vv.nc), two
+    synthetic validation cases with task archives, one run failed, one archive missing."""
+    tree = read_vv_archive(verification)
+    conv = tree["convergence"].to_dataset()
+    conv = conv.sel(operator=list(VERIFIED), consistency_check=conv.check_operator.isin(list(VERIFIED)))
+    tasks = [[f"runs/case-a/{p}.nc"] for p in PRESETS]
+    for preset, (name,) in zip(PRESETS, tasks, strict=True):
+        task_archive(out / name, "case-a", preset, 0.02, FAILURE if preset == "cmps-hs" else "complete")
+    task_archive(out / "runs/case-b/mps.nc", "case-b", "mps", 0.02)
+    experiment = xr.Dataset({"exp1_x": ("exp1_sample", [0.2, 0.5, 0.8]), "exp1_y": ("exp1_sample", [0.4, 0.9, 0.5])})
+    groups = {
+        "convergence": conv,
+        "conservation": tree["conservation"].to_dataset(),
+        "validation/case-a": validation_group(
+            "case-a", CASE_A, status=[["ok"], ["ok"], [FAILURE]], tasks=tasks, history_gauges="sensor1 sensor2",
+            pressure_scale=RHO_G_H, pressure_label="p/(rho g H)", time_scale=2.0, time_label="t sqrt(g/H)",
+            overlay_sensor1="exp1"),
+        "experiment/case-a": experiment,
+        "validation/case-b": validation_group(
+            "case-b", {"field_error": (1, {"mps": (0.004, 0.0, 1), "cmps": (0.003, 0.0, 1),
+                                           "cmps-hs": (0.002, math.nan, -2)})},
+            tasks=[["runs/case-b/mps.nc"], ["runs/case-b/gone.nc"], [""]]),
+    }
+    if with_gci:
+        groups["solution_verification/case-a"] = gci_group("case-a")
+    write_vv_archive(out / "vv.nc", groups, "test", {"presets": list(PRESETS)})
+    report.write_report(out / "vv.nc", out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def built(vv_run, tmp_path_factory):
+    return synthetic_vv_dir(tmp_path_factory.mktemp("report"), vv_run / "vv.nc")
+
+
+class _Tables(html.parser.HTMLParser):
+    """Text and class of every cell of the table with a given id."""
+
+    def __init__(self, element_id: str):
+        super().__init__()
+        self.element_id, self.inside, self.rows, self.cell = element_id, False, [], None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "table" and attrs.get("id") == self.element_id:
+            self.inside = True
+        elif self.inside and tag == "tr":
+            self.rows.append([])
+        elif self.inside and tag in ("td", "th"):
+            self.cell = [attrs.get("class", ""), ""]
+
+    def handle_endtag(self, tag):
+        if tag == "table":
+            self.inside = False
+        elif self.inside and tag in ("td", "th") and self.cell is not None:
+            self.rows[-1].append(tuple(self.cell))
+            self.cell = None
+
+    def handle_data(self, data):
+        if self.cell is not None:
+            self.cell[1] += data
+
+
+def html_matrix(page: str) -> list[list[tuple[str, str]]]:
+    parser = _Tables(report.MATRIX_ID)
+    parser.feed(page)
+    return parser.rows
+
+
+def markdown_matrix(text: str) -> list[list[str]]:
+    lines = text.split("## Summary\n", 1)[1].splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("| preset"))
+    rows = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        if not line.startswith("|---"):
+            rows.append([cell.strip().replace("`", "") for cell in line.strip("|").split(" | ")])
+    return rows
+
+
+def test_matrix_rows_are_presets_and_cells_say_met_missed_no_reference_or_failed(built):
+    rows = html_matrix((built / "index.html").read_text())
+    assert [text for _, text in rows[0]] == ["preset", "operator order checks", "case-a", "case-b"]
+    cells = {row[0][1]: row[1:] for row in rows[1:]}
+    assert list(cells)[:len(PRESETS)] == list(PRESETS)  # then the presets that only the verification names
+    for preset in list(cells)[len(PRESETS):]:
+        assert cells[preset][1:] == [("", "not run")] * 2
+    assert cells["mps"][1] == ("missed", "missed 1 of 3 (1 met, 1 no reference)")
+    assert cells["cmps"][1] == ("missed", "missed 2 of 3 (1 no reference)")
+    assert cells["cmps-hs"][1] == ("failed", f"run {FAILURE}")
+    assert cells["mps"][2] == ("met", "met 1/1")
+    assert cells["cmps-hs"][2] == ("noref", "no reference 1 of 1")
+    assert all(status in ("met", "missed") for status, _ in (cells[p][0] for p in cells))
+
+
+def test_each_case_starts_with_its_checks_one_by_one(built):
+    parser = _Tables("matrix-case-a")
+    parser.feed((built / "index.html").read_text())
+    assert [text for _, text in parser.rows[0]] == ["preset", "impact_time", "plateau_mean", "hf_rms_rank"]
+    cells = {row[0][1]: row[1:] for row in parser.rows[1:]}
+    assert cells["mps"] == [("met", "met 2.1 (ref 2.12)"), ("noref", "no reference (0.7)"),
+                            ("missed", "missed 2 (ref 3)")]
+    assert cells["cmps"][0] == ("missed", "missed 2.3 (ref 2.12)")
+    assert cells["cmps-hs"] == [("failed", f"run {FAILURE}")] * 3
+
+
+def test_markdown_holds_the_same_matrix(built):
+    from_html = [[text for _, text in row] for row in html_matrix((built / "index.html").read_text())]
+    assert markdown_matrix((built / "report.md").read_text()) == from_html
+    assert len(from_html) > 1 + len(PRESETS)
+
+
+def test_every_section_is_written_with_its_figures(built):
+    text = (built / "report.md").read_text()
+    for heading in ("## Summary", "## Provenance", "### Runs", "## Findings on the printed formulas",
+                    "## Operator verification", "## Momentum conservation", "## Validation against experiment",
+                    "### case-a", "#### Pressure histories, dx = 0.02 m", "#### Snapshots, dx = 0.02 m",
+                    "## Solution verification (GCI)", "## Pressure quality"):
+        assert heading + "\n" in text, heading
+    for name in ("history_case-a_dx0.02.png", "snapshots_case-a_dx0.02.png", "momentum.png",
+                 "history_case-b_dx0.02.png"):
+        assert (built / "plots" / name).stat().st_size > 10_000, name
+        assert f"](plots/{name})" in text and f'src="plots/{name}"' in (built / "index.html").read_text()
+    for equation in ("Eq. 14", "Eq. 18", "Eq. 25", "Eq. 26"):
+        assert f"| {equation} |" in text
+
+
+def test_findings_quote_the_measured_ratios(built):
+    conv = read_vv_archive(built / "vv.nc")["convergence"].to_dataset()
+    exact = float(conv.attrs["exact_ratio_tolerance"])
+    lines = (built / "report.md").read_text().splitlines()
+
+    def ratios(equation, form):
+        row = next(line for line in lines if line.startswith(f"| {equation} |") and f"| {form} |" in line)
+        return row.strip("|").split(" | ")[4:]
+
+    dim, re = conv.space_dim.values[0], conv.re_over_l0.values[0]
+
+    def measured(op):
+        check = conv.consistency_check.values[list(conv.check_operator.values).index(op)]
+        value = float(conv.consistency_ratio.sel(space_dim=dim, re_over_l0=re, consistency_check=check))
+        return 0.0 if abs(value) <= exact else value
+
+    assert float(ratios("Eq. 25", "as printed")[0]) == pytest.approx(measured("number_density_rate"), rel=1e-3)
+    assert float(ratios("Eq. 26", "as printed")[0]) == pytest.approx(-measured("number_density_rate"), rel=1e-3)
+    assert float(ratios("Eq. 14", "as printed")[0]) == 0.0
+    assert float(ratios("Eq. 14", "variant")[0]) == pytest.approx(1.0)
+    low, high = (float(v) for v in ratios("Eq. 18", "as printed")[0].split(" … "))
+    assert low < high < 0  # printed as minus the kernel derivative; field-dependent
+
+
+def test_failed_run_shows_its_error_and_its_record(built):
+    text = (built / "report.md").read_text()
+    assert f"| cmps-hs | 0.02 | 101 | 3.0 | {FAILURE} |" in text  # the runs table of the case
+    assert f"run {FAILURE} (its record up to the failure is drawn)" in text
+    assert FAILURE in (built / "index.html").read_text()
+
+
+def test_missing_unreadable_and_absent_task_archives_are_text(built, tmp_path):
+    text = (built / "report.md").read_text()
+    assert "- cmps, dx = 0.02 m: task archive `runs/case-b/gone.nc` is missing" in text
+    assert "- cmps-hs, dx = 0.02 m: no task archive" in text
+    copy = tmp_path / "copy"
+    shutil.copytree(built, copy)
+    (copy / "runs/case-a/cmps.nc").unlink()
+    (copy / "runs/case-a/mps.nc").write_text("not netCDF")
+    report.write_report(copy / "vv.nc", copy)
+    text = (copy / "report.md").read_text()
+    assert "- mps, dx = 0.02 m: task archive `runs/case-a/mps.nc` is unreadable" in text
+    assert "- cmps, dx = 0.02 m: task archive `runs/case-a/cmps.nc` is missing" in text
+    assert (copy / "plots/history_case-a_dx0.02.png").is_file()  # drawn from the failed run's record
+
+
+def test_history_overlays_the_named_experiment_series(built):
+    tree = read_vv_archive(built / "vv.nc")
+    ds, experiment = tree["validation/case-a"].to_dataset(), tree["experiment/case-a"].to_dataset()
+    task, why = report.read_task(built, ds, "mps", 0.02)
+    assert why == ""
+    style = report._history_style(ds, experiment, [task])
+    assert style.gauges == ["sensor1", "sensor2"] and list(style.overlays) == ["sensor1"]
+    np.testing.assert_array_equal(style.overlays["sensor1"][1], [0.4, 0.9, 0.5])
+    assert (style.pressure_scale, style.time_scale) == (RHO_G_H, 2.0)
+
+
+def test_gci_table_and_its_absence(built, vv_run, tmp_path):
+    text = (built / "report.md").read_text()
+    study = gci.grid_convergence_index((0.005, 0.01, 0.02), (1.0, 1.1, 1.5))
+    assert study.convergence_class == "monotonic"
+    row = next(line for line in text.splitlines() if line.startswith("| mps | `impact_peak` |"))
+    cells = row.strip("|").split(" | ")
+    assert cells[8] == "monotonic"
+    assert float(cells[9]) == pytest.approx(study.observed_order, rel=1e-3)
+    assert float(cells[12]) == pytest.approx(100 * study.gci_fine21, rel=1e-3)
+    assert "| mps | `plateau_mean` |" in text and "| oscillatory |" in text
+    bare = synthetic_vv_dir(tmp_path / "bare", vv_run / "vv.nc", with_gci=False)
+    assert "Not computed in this campaign" in (bare / "report.md").read_text()
+
+
+def test_pressure_quality_rows_of_each_preset(built):
+    text = (built / "report.md").read_text().split("## Pressure quality\n", 1)[1]
+    assert "| `step_noise` | 0.02 | 1 | 0.031 | 0.012 | run failed |" in text
+    assert "| `hf_rms_rank` | 0.02 | 1 | 2 (expected 3) | 1 (expected 2) | run failed |" in text
+    assert "field_error" not in text
+
+
+def test_report_never_imports_the_method(built, tmp_path):
+    code = (f"import sys\nfrom pathlib import Path\nfrom mpsval.vv import report\n"
+            f"report.write_report(Path({str(built / 'vv.nc')!r}), Path({str(tmp_path)!r}))\n"
+            "bad = sorted(m for m in sys.modules if m.startswith(('mpsval.method', 'mpsval.runner')))\n"
+            "assert not bad, bad\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert (tmp_path / "index.html").is_file()
+
+
+# --- the browser ------------------------------------------------------------------------------------
+
+def browser() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+WINDOW = (1400, 1000)
+
+
+def screenshot(page: Path, out: Path) -> np.ndarray:
+    """RGB (0-255) of ``page`` rendered by headless chromium in a WINDOW-sized viewport."""
+    import matplotlib.image
+
+    command = [browser(), "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+               "--force-device-scale-factor=1", f"--screenshot={out}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
+               page.resolve().as_uri()]
+    subprocess.run(command, check=True, capture_output=True, timeout=120)
+    return np.rint(matplotlib.image.imread(out)[..., :3] * 255).astype(int)
+
+
+def colour_pixels(image: np.ndarray, colour: str, tolerance: int = 3) -> int:
+    rgb = np.array([int(colour[k:k + 2], 16) for k in (1, 3, 5)])
+    return int((abs(image - rgb).max(axis=-1) <= tolerance).sum())
+
+
+needs_browser = pytest.mark.skipif(browser() is None, reason="no chromium/chromium-browser on PATH (`make test` "
+                                   "installs Debian's chromium)")
+
+
+@needs_browser
+def test_the_browser_shows_the_summary_matrix_in_the_first_screen(built, tmp_path):
+    image = screenshot(built / "index.html", tmp_path / "page.png")
+    assert image.shape[:2] == (WINDOW[1], WINDOW[0])
+    assert image.std() > 20  # not blank
+    # the matrix holds at least 2 met, 2 missed, 1 no-reference and 1 failed-run cell (a cell is at
+    # least 7em by one line, some 3000 pixels); nothing else in the first screen has these backgrounds
+    counts = {status: colour_pixels(image, colour) for status, colour in MATRIX_COLOURS.items()}
+    cell = 1500
+    assert counts["met"] > 2 * cell and counts["missed"] > 2 * cell, counts
+    assert counts["noref"] > cell and counts["failed"] > cell, counts
+
+
+@needs_browser
+def test_the_matrix_test_fails_without_the_matrix(built, tmp_path):
+    # the negative control of the test above: the page without its matrix table
+    page = (built / "index.html").read_text()
+    start = page.index(f'<table id="{report.MATRIX_ID}"')
+    stripped = page[:start] + page[page.index("</table>", start) + len("</table>"):]
+    (built / "no-matrix.html").write_text(stripped)
+    image = screenshot(built / "no-matrix.html", tmp_path / "page.png")
+    assert image.std() > 20
+    assert all(colour_pixels(image, colour) < 200 for colour in MATRIX_COLOURS.values())
