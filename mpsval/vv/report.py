@@ -495,6 +495,9 @@ def _run_label(preset: str, task: xr.Dataset) -> str:
 
 def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: Path) -> list:
     """Pressure histories and snapshots of every resolution, or why they are absent."""
+    if "task_archive" not in ds:
+        return [Text("No pressure histories or snapshots: this V&V archive names no per-run task archives "
+                     "(`task_archive`).")]
     blocks, absent = [], []
     for dx in ds.resolution.values:
         tasks = {}

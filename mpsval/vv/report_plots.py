@@ -89,13 +89,14 @@ def plot_momentum(cons: xr.Dataset, path: Path) -> Path:
         ax.axvline(bound, color="#b01c1c", linewidth=1.2, linestyle="--", label=f"conserved bound {bound:g}")
         ax.set_xscale("log")
         ax.set_yticks(rows, methods, fontsize=8)
-        ax.invert_yaxis()
         ax.set_xlabel("|sum F| / sum |F| (linear), |sum r x F| / sum |r||F| (angular)", fontsize=8)
         ax.set_title(f"{dim_label(dim)}, {int(one.particles.item())} particles", fontsize=9)
         ax.grid(True, axis="x", which="both", linewidth=0.3)
-    axes[0][-1].legend(fontsize=7, loc="lower right")
+    axes[0][0].invert_yaxis()  # the axes share y: once inverts all
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle("momentum drift of one evaluation of the pair forces on a random cloud", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return _save(fig, path)
 
 
