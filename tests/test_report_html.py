@@ -105,7 +105,8 @@ def gci_group(case: str) -> xr.Dataset:
 
 def synthetic_vv_dir(out: Path, verification: Path, with_gci: bool = True) -> Path:
     """A V&V directory: the /convergence and /conservation of ``verification`` (a vv.nc), two
-    synthetic validation cases with task archives, one run failed, one archive missing."""
+    synthetic validation cases with task archives (one run failed, one archive missing) and one
+    without."""
     tree = read_vv_archive(verification)
     conv = tree["convergence"].to_dataset()
     conv = conv.sel(operator=list(VERIFIED), consistency_check=conv.check_operator.isin(list(VERIFIED)))
@@ -126,6 +127,8 @@ def synthetic_vv_dir(out: Path, verification: Path, with_gci: bool = True) -> Pa
             "case-b", {"field_error": (1, {"mps": (0.004, 0.0, 1), "cmps": (0.003, 0.0, 1),
                                            "cmps-hs": (0.002, math.nan, -2)})},
             tasks=[["runs/case-b/mps.nc"], ["runs/case-b/gone.nc"], [""]]),
+        # an archive written before the per-run task archives: no task_archive variable
+        "validation/case-c": validation_group("case-c", {"peak": (0, dict.fromkeys(PRESETS, (1.0, math.nan, -2)))}),
     }
     if with_gci:
         groups["solution_verification/case-a"] = gci_group("case-a")
@@ -267,6 +270,7 @@ def test_missing_unreadable_and_absent_task_archives_are_text(built, tmp_path):
     text = (built / "report.md").read_text()
     assert "- cmps, dx = 0.02 m: task archive `runs/case-b/gone.nc` is missing" in text
     assert "- cmps-hs, dx = 0.02 m: no task archive" in text
+    assert "### case-c\n" in text and "this V&V archive names no per-run task archives" in text
     copy = tmp_path / "copy"
     shutil.copytree(built, copy)
     (copy / "runs/case-a/cmps.nc").unlink()

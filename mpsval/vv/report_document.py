@@ -112,7 +112,7 @@ def inline_html(text: str) -> str:
 
 
 def anchor(text: str) -> str:
-    """The id of a heading: lower-case words joined by hyphens."""
+    """The id of a section heading: lower-case words joined by hyphens."""
     return re.sub(r"[^a-z0-9]+", "-", _CODE.sub(r"\1", text).lower()).strip("-")
 
 
@@ -169,7 +169,9 @@ def html_page(doc: Document) -> str:
             "<nav>" + "".join(f'<a href="#{anchor(s)}">{inline_html(s)}</a>' for s in sections) + "</nav>"]
     for block in doc.blocks:
         if isinstance(block, Heading):
-            body.append(f'<h{block.level} id="{anchor(block.text)}">{inline_html(block.text)}</h{block.level}>')
+            # only the sections get ids (the nav's targets): sub-headings repeat across cases
+            ident = f' id="{anchor(block.text)}"' if block.level == 2 else ""
+            body.append(f"<h{block.level}{ident}>{inline_html(block.text)}</h{block.level}>")
         elif isinstance(block, Text):
             body.append(f"<p>{inline_html(block.text)}</p>")
         elif isinstance(block, Bullets):
