@@ -132,11 +132,11 @@ def test_mpsval_vv_writes_the_runs_the_groups_and_the_three_grid_study(vv_run):
     from mpsval.io.vv_archive import read_vv_archive
     tree = read_vv_archive(vv_run / campaign.ARCHIVE_NAME)
     ds = tree["validation/hydrostatic"].to_dataset()
-    assert ds.status.values.ravel().tolist() == [ta.COMPLETE] * 6
+    assert ds.status.size == 15 and set(ds.status.values.ravel()) == {ta.COMPLETE}
     for path in ds.task_archive.values.ravel():
         assert ta.task_attributes(vv_run / str(path))["status"] == ta.COMPLETE
     sv = tree["solution_verification/hydrostatic"].to_dataset()
-    assert sv.preset.values.tolist() == ["mps", "cmps"]
+    assert sv.preset.values.tolist() == list(campaign.PRESETS)
     assert sv.quantity.values.tolist() == list(validation.SPECS["hydrostatic"].gci_metrics)
     np.testing.assert_array_equal(sv.h1.values, 0.0266)
     field = ds.simulated.sel(metric="field_error")

@@ -2,8 +2,9 @@
 
 One run computes the consistency ratios, the convergence study and the momentum invariants, runs
 the validation cases (:mod:`mpsval.vv.validation`) for every preset at the profile's
-resolutions, writes them as the groups of one V&V archive (``vv.nc``) and builds the report from
-that archive alone (:mod:`mpsval.vv.report`), so `mpsval report` can rebuild it later.
+resolutions, writes them as the groups of one V&V archive (``vv.nc``) and builds the report (HTML,
+markdown and plots) from that archive alone (:mod:`mpsval.vv.report`), so `mpsval report` can
+rebuild it later.
 
 The validation runs are independent tasks (:mod:`mpsval.vv.tasks`) on Dask: a LocalCluster of
 worker processes, or an existing scheduler (``--scheduler``; the campaign directory must then be
@@ -232,8 +233,8 @@ def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_di
     options = {key: _plain(value) for key, value in asdict(profile).items()}
     options["data_dir"] = str(data_dir)
     path = archive.write_vv_archive(out / ARCHIVE_NAME, groups, profile.name, options)
-    report.write_report(path, out)
-    log(f"wrote {path} and the report in {out} in {time.perf_counter() - start:.0f} s")
+    page = report.write_report(path, out)
+    log(f"wrote {path}, {page} and {out / report.MARKDOWN_NAME} in {time.perf_counter() - start:.0f} s")
     return path
 
 

@@ -194,13 +194,15 @@ def equal(s: float, r: float) -> bool:
 class History:
     """What the report plots of a case: the pressure history at ``gauges`` as p/(rho g depth)
     (depth None: the top of the case's fluid) against t * time_scale, with the experiment's series
-    of the same name overlaid when ``overlay``."""
+    of the same name overlaid when ``overlay``, and particle snapshots at ``instants``."""
 
     gauges: tuple[str, ...]
     depth: float | None
     time_scale: float = 1.0
     time_label: str = "t (s)"
     overlay: bool = False
+    #: the key instants (s) at which the report shows snapshots (the nearest ones the run kept)
+    instants: tuple[float, ...] = ()
 
 
 @dataclass
@@ -606,21 +608,25 @@ def _missing_dataset(reason: str) -> xr.Dataset:
 
 SPECS: dict[str, CaseSpec] = {
     "dam-break-hu-kashiwagi": CaseSpec(
-        "dam-break-hu-kashiwagi", HK_RULES, lambda case, dx: None, _hk_rows, _hk_experiment, History(("A",), HK_H),
+        "dam-break-hu-kashiwagi", HK_RULES, lambda case, dx: None, _hk_rows, _hk_experiment,
+        History(("A",), HK_H, instants=(0.2, 0.34, 0.5, 0.75)),
         _hk_ranked,
         note="RECONSTRUCTION of DESIGN §5 (tank 1.18 m, column 0.68 x 0.12 m, gauge A 0.01 m up the right wall), "
              "not checked against the primary source; references are the instants the seed paper quotes",
         gci_metrics=("first_peak_instant", "first_peak_magnitude")),
     "dam-break-lobovsky": CaseSpec("dam-break-lobovsky", _lb_rules(), _lb_measure, _lb_rows, _lb_experiment,
-                                   History(LB_SENSORS, LB_H, LB_SCALE, "t sqrt(g/H)", overlay=True),
+                                   History(LB_SENSORS, LB_H, LB_SCALE, "t sqrt(g/H)", overlay=True,
+                                           instants=(0.2, 0.45, 0.6, 0.8)),
                                    note="Lobovsky et al. 2014; pressure: one repetition (peak event 5), so smoothed "
                                         "peaks and plateau means are compared, not raw peaks",
                                    gci_metrics=("sensor1_impact_instant", "sensor1_smoothed_peak",
                                                 *(f"{s}_mean" for s in LB_SENSORS))),
     "surge-front": CaseSpec("surge-front", _surge_rules(), _surge_measure, _surge_rows, _surge_experiment,
-                            History((), None), note="column L x 2L (n^2 = 2), L = 0.146 m"),
+                            History((), None, instants=(0.1, 0.2, 0.3, 0.4)),
+                            note="column L x 2L (n^2 = 2), L = 0.146 m"),
     "hydrostatic": CaseSpec("hydrostatic", _hydro_rules(), _hydro_measure, _hydro_rows, _hydro_experiment,
-                            History(("bottom",), None), note="still water, H = 0.2 m; window: second half of the run",
+                            History(("bottom",), None, instants=(0.5, 2.0)),
+                            note="still water, H = 0.2 m; window: second half of the run",
                             gci_metrics=("gauge_mean_error", "field_error")),
 }
 
@@ -730,6 +736,7 @@ def assemble_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: 
                              "pressure_scale": case.rho * GRAVITY * depth,
                              "pressure_label": f"p/(rho g H), H = {depth:g} m",
                              "time_scale": history.time_scale, "time_label": history.time_label,
+                             "snapshot_instants": " ".join(f"{t:g}" for t in history.instants),
                              **{f"overlay_{g}": _variable_name(g) for g in history.gauges
                                 if history.overlay and f"{_variable_name(g)}_x" in experiment}})
     ds.resolution.attrs["units"] = "m"
