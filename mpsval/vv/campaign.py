@@ -53,12 +53,14 @@ QUICK_VALIDATION = {
     "dam-break-lobovsky": CaseRuns((0.02,), 1.2),
     "surge-front": CaseRuns((_L / 10,), 0.4),
     "hydrostatic": CaseRuns((0.01,), 1.0),
+    "flip-through-hattori": CaseRuns((0.01,), 2.4),
 }
 FULL_VALIDATION = {
     "dam-break-hu-kashiwagi": CaseRuns((0.004, 0.008), 0.9),
     "dam-break-lobovsky": CaseRuns((0.005, 0.01), 1.2),
     "surge-front": CaseRuns((_L / 20, _L / 40), 0.4),
     "hydrostatic": CaseRuns((0.01, 0.005), 2.0),
+    "flip-through-hattori": CaseRuns((0.005, 0.01), 2.4),
 }
 
 #: per_side values are 2^a 3^b (b <= 1), so that the lattice spacing 3/N is a binary fraction

@@ -582,6 +582,127 @@ def _hydro_rows(result: SimulationResult, recorder: Recorder, refs, preset: str,
     ]
 
 
+# flip-through (Hattori et al. 1994) ------------------------------------------------------------------
+
+#: maximum wave height and speed of sound of the normalisation p* = p/(rho g H_F), t* = t C_s/H_F
+#: (the seed, Section 4.2; mpsval/vv/data/hattori_flip_through.csv)
+FT_H_F = 0.069
+FT_C_S = 1500.0
+#: still-water depth at the wall (the seed) and the still-water level of the built-in flume, m above
+#: its lowest bed (mpsval/cases/flip-through-hattori: the bed at the wall lies 0.125 m above it)
+FT_DEPTH = 0.125
+FT_SWL = 0.25
+#: the wall gauges, bottom to top, 0.02 m apart; P3 at the still-water level
+FT_GAUGES = ("P1", "P2", "P3", "P4", "P5", "P6")
+FT_P3 = "P3"
+FT_ONSET = 0.5            # p* at P3 whose first crossing is the stated time origin of the rise
+FT_NOISE_AFTER = (0.02, 0.20)   # s after the P3 peak: the window of the noise metrics
+FT_STRIP = (FT_DEPTH, 4.0 * FT_DEPTH)   # m upstream of the wall: where the incident crest is measured
+FT_TARGET = 0.5           # |z_max - SWL| / H_F at most (issue 13, item 4)
+FT_PEAK = "the instant of the largest raw p* over all wall gauges (P1-P6)"
+FT_SRC = "Hattori et al. 1994 via the seed, Section 4.2 (mpsval/vv/data/hattori_flip_through.csv)"
+
+
+def _ft_rules() -> dict[str, Rule]:
+    rules = {
+        "P3_peak_magnitude": Rule("p/(rho g H_F)", "largest raw p* at P3 over the run; no measured magnitude is "
+                                  "shipped", "no reference series"),
+        "P3_peak_instant": Rule("t C_s/H_F", "t* of that maximum from the start of the run (the piston starts at "
+                                "t = 0); reported", "no reference series"),
+        "P3_rise_time": Rule("t C_s/H_F", f"t* of the P3 maximum minus t* of the first instant P3's raw p* exceeds "
+                             f"{FT_ONSET} (the stated origin); reported against Hattori's peak at t* = 200, whose "
+                             "time origin the seed does not give, so the two are comparable only if Hattori's "
+                             "origin is near the onset of the rise", FT_SRC),
+    }
+    for g in FT_GAUGES:
+        rules[f"{g}_profile_at_peak"] = Rule("p/(rho g H_F)", f"raw p* at {g} at {FT_PEAK}; reported",
+                                             "no reference series")
+    rules["max_pressure_elevation"] = Rule(
+        "H_F", f"(z of the gauge holding the largest raw p* over all gauges and steps - SWL) / H_F, SWL = "
+        f"{FT_SWL} m (the still-water level, at P3); target |value| <= {FT_TARGET} (the maximum within H_F/2 of the still-water level, "
+        "Cooker & Peregrine 1992 via the seed; issue 13), gated for every preset", FT_SRC,
+        lambda s, r: abs(s - r) <= FT_TARGET)
+    rules["wave_height_at_wall"] = Rule(
+        "H_F", f"highest fluid particle top (z + l0/2) with x between {FT_STRIP[1] / FT_DEPTH:g} and "
+        f"{FT_STRIP[0] / FT_DEPTH:g} still-water depths upstream of the wall, minus SWL, over H_F; maximum over the "
+        f"steps up to the origin of P3_rise_time (the incident crest before the water at the wall rises); "
+        "reported (the wave design aims at 1)", FT_SRC)
+    rules["P3_step_noise"] = Rule("1", f"std of step-to-step differences of p* at P3 over {FT_NOISE_AFTER[0]}-"
+                                  f"{FT_NOISE_AFTER[1]} s after its maximum over its mean (issue 12)",
+                                  "no reference series")
+    rules["P3_hf_rms"] = Rule("p/(rho g H_F)", f"RMS of p* at P3 minus its centred 10 ms average over "
+                              f"{FT_NOISE_AFTER[0]}-{FT_NOISE_AFTER[1]} s after its maximum (issue 12)",
+                              "no reference series")
+    return rules
+
+
+def _ft_experiment(directory):
+    facts = {"hattori_flip_through": ref.shipped("hattori_flip_through")}
+    return facts, _experiment_dataset(facts, "the facts the seed quotes from Hattori et al. (1994): P3 at the "
+                                      "still-water level 0.125 m above the bed, its peak at t* = 200; no digitised "
+                                      "series")
+
+
+def _ft_measure(case: Case, dx: float):
+    wall = next(g.position[0] for g in case.gauges if g.name == FT_P3)
+
+    def measure(sim):
+        fluid = _fluid(sim)
+        x, z = sim.particles.pos[fluid, 0], sim.particles.pos[fluid, 1]
+        strip = (x >= wall - FT_STRIP[1]) & (x <= wall - FT_STRIP[0])
+        return sim.time, float(z[strip].max() + 0.5 * dx) if strip.any() else math.nan
+    return measure
+
+
+def flip_through_peak(p) -> tuple[int, int]:
+    """(step, gauge) of the largest p over all gauges and steps of ``p`` (steps x gauges); (-1, -1)
+    when p holds no finite value."""
+    p = np.asarray(p, dtype=np.float64)
+    if p.size == 0 or not np.isfinite(p).any():
+        return -1, -1
+    step, gauge = np.unravel_index(int(np.nanargmax(p)), p.shape)
+    return int(step), int(gauge)
+
+
+def flip_through_rows(t, p, z_gauges, wave_t, wave_top, rho: float, swl: float = FT_SWL) -> list[Row]:
+    """The rows of the flip-through case from the wall pressures ``p`` (Pa, steps x FT_GAUGES at
+    elevations ``z_gauges``, m) sampled at ``t`` (s) and the highest surface in the wave-height
+    strip (``wave_top``, m, at ``wave_t``); NaN where the record is too short for a metric."""
+    nan = math.nan
+    t = np.asarray(t, dtype=np.float64)
+    p_star = np.asarray(p, dtype=np.float64).reshape(len(t), len(FT_GAUGES)) / (rho * GRAVITY * FT_H_F)
+    scale = FT_C_S / FT_H_F
+    step, gauge = flip_through_peak(p_star)
+    p3 = p_star[:, FT_GAUGES.index(FT_P3)]
+    k3 = int(np.argmax(p3)) if p3.size else -1
+    t3, peak3 = (float(t[k3]), float(p3[k3])) if k3 >= 0 else (nan, nan)
+    onset = first_crossing(t[: k3 + 1], p3[: k3 + 1], FT_ONSET) if k3 >= 0 else nan
+    hattori = ref.shipped("hattori_flip_through")
+    rows = [Row("P3_peak_magnitude", peak3, nan),
+            Row("P3_peak_instant", t3 * scale, nan),
+            Row("P3_rise_time", (t3 - onset) * scale, float(hattori.y[0]))]
+    rows += [Row(f"{g}_profile_at_peak", float(p_star[step, n]) if step >= 0 else nan, nan)
+             for n, g in enumerate(FT_GAUGES)]
+    rows.append(Row("max_pressure_elevation", (z_gauges[gauge] - swl) / FT_H_F if gauge >= 0 else nan, 0.0,
+                    gated=True))
+    wave_t, wave_top = np.asarray(wave_t, dtype=np.float64), np.asarray(wave_top, dtype=np.float64)
+    before = (wave_t <= onset) & np.isfinite(wave_top)
+    rows.append(Row("wave_height_at_wall", float(wave_top[before].max() - swl) / FT_H_F if before.any() else nan,
+                    1.0))
+    span = (t3 + FT_NOISE_AFTER[0], t3 + FT_NOISE_AFTER[1])
+    rows.append(Row("P3_step_noise", step_noise(t, p3, span) if k3 >= 0 else nan, nan))
+    rows.append(Row("P3_hf_rms", hf_rms(t, p3, span, SMOOTHING) if k3 >= 0 else nan, nan))
+    return rows
+
+
+def _ft_rows(result: SimulationResult, recorder: Recorder, facts, preset: str, profile: str) -> list[Row]:
+    case = result.case
+    z = {g.name: g.position[1] for g in case.gauges}
+    p = np.stack([result.probe(g) for g in FT_GAUGES], axis=1)
+    return flip_through_rows(result.times, p, [z[g] for g in FT_GAUGES], [v[0] for v in recorder.values],
+                             [v[1] for v in recorder.values], case.rho)
+
+
 # --- experiment datasets ------------------------------------------------------------------------------
 
 def _variable_name(text: str) -> str:
@@ -617,6 +738,10 @@ SPECS: dict[str, CaseSpec] = {
                             note="column L x 2L (n^2 = 2), L = 0.146 m"),
     "hydrostatic": CaseSpec("hydrostatic", _hydro_rules(), _hydro_measure, _hydro_rows, _hydro_experiment,
                             note="still water, H = 0.2 m; window: second half of the run"),
+    "flip-through-hattori": CaseSpec(
+        "flip-through-hattori", _ft_rules(), _ft_measure, _ft_rows, _ft_experiment,
+        note="a DESIGNED flume (the seed gives no flume, slope or wave): Goring solitary wave over a 1:10 slope to "
+             "a shelf, still-water depth 0.125 m at the wall; the seed's Hattori facts normalise p* and t*"),
 }
 
 

@@ -1,0 +1,165 @@
+"""The flip-through case (issue 13, after Hattori et al. 1994): the designed flume builds (P3 at the
+still-water level, 0.125 m of still water at the wall, the wavemaker moving), runs a few steps into
+its validation group, and its rows are right on synthetic wall-pressure series with a planted peak."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from mpsval.cases import build
+from mpsval.cases.builtin import builtin_case, builtin_folder
+from mpsval.kernels.constants import KIND_FLUID
+from mpsval.vv import campaign, validation
+from mpsval.vv.validation import FT_C_S, FT_DEPTH, FT_GAUGES, FT_H_F, FT_P3, FT_SWL
+
+pytestmark = pytest.mark.validation
+
+NAME = "flip-through-hattori"
+RHO = 1000.0
+RHO_G_HF = RHO * validation.GRAVITY * FT_H_F
+
+
+def rows_by_name(rows):
+    return {row.metric: row for row in rows}
+
+
+# --- the case ---------------------------------------------------------------------------------------
+
+def wall_x(case):
+    return next(g.position[0] for g in case.gauges if g.name == FT_P3)
+
+
+def test_case_has_p3_at_still_water_level_with_the_seed_depth_at_the_wall():
+    case = builtin_case(NAME)
+    assert (builtin_folder(NAME) / "README.md").is_file()
+    gauges = {g.name: g.position for g in case.gauges}
+    assert tuple(gauges) == FT_GAUGES
+    assert gauges[FT_P3][1] == FT_SWL
+    heights = [gauges[g][1] for g in FT_GAUGES]
+    assert heights == sorted(heights) and np.allclose(np.diff(heights), 0.02)
+    x = wall_x(case)
+    assert all(position[0] == x for position in gauges.values()) and x == case.tank.width
+    # along a vertical line just off the wall: bed (top of the solids) and still-water level (top of the fluid)
+    z = np.linspace(0.0, 0.5, 500001)
+    near = np.full(z.shape, x - 1e-6)
+    solid = np.any([wall.contains(near, z) for wall in case.walls], axis=0)
+    fluid = np.any([shape.contains(near, z) for shape in case.fluid], axis=0)
+    bed, surface = z[solid].max(), z[fluid].max()
+    assert surface == pytest.approx(FT_SWL, abs=2e-6)
+    assert surface - bed == pytest.approx(FT_DEPTH, abs=2e-6)
+
+
+def test_wavemaker_block_moves_towards_the_wall_and_stops():
+    case = builtin_case(NAME)
+    moving = [k for k in range(len(case.walls)) if case.motion_of(k) is not None]
+    assert len(moving) == 1
+    motion = case.motion_of(moving[0])
+    d_end = motion.kinematics(motion.time[-1] + 1.0)[0]
+    assert d_end[0] > 0.1 and d_end[1] == 0.0
+    strokes = [motion.kinematics(t)[0][0] for t in np.linspace(0.0, motion.time[-1], 50)]
+    assert np.all(np.diff(strokes) >= -1e-9)  # a piston: it never moves back
+    particles = build(case, 0.02, 3)
+    assert np.count_nonzero(particles.moving_block == moving[0]) > 0
+    assert np.count_nonzero(particles.kind == KIND_FLUID) > 0
+
+
+def test_case_runs_a_few_steps_into_its_group_nan_safe():
+    groups = validation.run_case(NAME, validation.CaseRuns((0.025,), 2.0, max_steps=4), ("cmps-hs",), "test",
+                                 None, log=lambda line: None)
+    ds = groups[f"validation/{NAME}"]
+    assert ds.status.item() == "ok" and int(ds.steps.item()) == 4
+    assert list(ds.metric.values) == list(validation.SPECS[NAME].rules)
+    noise = ds.simulated.sel(metric=["P3_step_noise", "P3_hf_rms"]).values
+    assert np.isnan(noise).all()  # the 4-step record does not cover the window after the peak
+    assert groups[f"experiment/{NAME}"].hattori_flip_through_y.values.tolist() == [200.0]
+    assert int(ds.gated.sel(metric="max_pressure_elevation").item()) == 1
+
+
+def test_campaign_profiles_run_the_case():
+    assert NAME in campaign.QUICK_VALIDATION and NAME in campaign.FULL_VALIDATION
+    assert 0.005 in campaign.FULL_VALIDATION[NAME].resolutions
+
+
+# --- the rows on synthetic series --------------------------------------------------------------------
+
+def planted(z_gauges, peak_gauge: int, t_peak: float = 0.3, rise: float = 0.01, p3_peak: float = 3.0,
+            largest: float = 5.0, dt: float = 1e-5, t_end: float = 0.6):
+    """Wall pressures (Pa) with a triangle at P3 rising linearly from 0 to ``p3_peak`` p* over
+    ``rise`` s before ``t_peak``, and the largest value (``largest`` p*) at gauge ``peak_gauge``
+    2 ms later (P3 at 4/5 of its peak then); a surface top in the strip peaking 0.069 m above SWL
+    before the rise and twice that after the peak."""
+    t = np.arange(0.0, t_end + 0.5 * dt, dt)
+    p_star = np.zeros((t.size, len(FT_GAUGES)))
+    p3 = FT_GAUGES.index(FT_P3)
+    p_star[:, p3] = p3_peak * np.clip(1.0 - np.abs(t - t_peak) / rise, 0.0, None)
+    k = int(np.argmin(abs(t - (t_peak + 0.2 * rise))))
+    p_star[k, peak_gauge] = largest
+    wave_t = t[::100]
+    wave_top = FT_SWL + FT_H_F * np.exp(-((wave_t - (t_peak - 0.05)) / 0.02) ** 2)
+    wave_top[wave_t >= t_peak + 0.001] = FT_SWL + 2.0 * FT_H_F  # the run-up after the peak is not the wave height
+    return validation.flip_through_rows(t, p_star * RHO_G_HF, z_gauges, wave_t, wave_top, RHO)
+
+
+GAUGE_Z = [FT_SWL + 0.02 * (n - FT_GAUGES.index(FT_P3)) for n in range(len(FT_GAUGES))]
+
+
+def test_rows_of_a_planted_peak():
+    rows = rows_by_name(planted(GAUGE_Z, peak_gauge=3))           # P4, 0.02 m above SWL
+    scale = FT_C_S / FT_H_F
+    assert rows["P3_peak_magnitude"].simulated == pytest.approx(3.0, rel=1e-12)
+    assert rows["P3_peak_instant"].simulated == pytest.approx(0.3 * scale, rel=1e-9)
+    # the origin: first p* > 0.5 on the rise, 0.5/3 of the 0.01 s ramp after its start
+    assert rows["P3_rise_time"].simulated == pytest.approx((0.01 - 0.01 * 0.5 / 3.0) * scale, abs=1e-5 * scale)
+    assert rows["P3_rise_time"].reference == 200.0
+    profile = [rows[f"{g}_profile_at_peak"].simulated for g in FT_GAUGES]
+    np.testing.assert_allclose(profile, [0.0, 0.0, 2.4, 5.0, 0.0, 0.0], atol=1e-9)
+    assert rows["max_pressure_elevation"].simulated == pytest.approx(0.02 / FT_H_F)
+    assert rows["max_pressure_elevation"].gated
+    assert rows["wave_height_at_wall"].simulated == pytest.approx(1.0, abs=1e-3)
+    assert math.isnan(rows["P3_step_noise"].simulated)  # zero mean after the triangle: NaN, not an error
+    assert rows["P3_hf_rms"].simulated == 0.0
+
+
+@pytest.mark.parametrize("offset, check", [(0.0344, validation.MET), (0.0346, validation.MISSED),
+                                           (-0.0344, validation.MET), (-0.0346, validation.MISSED)])
+def test_gated_elevation_check_on_either_side_of_half_the_wave_height(offset, check):
+    z = list(GAUGE_Z)
+    z[4] = FT_SWL + offset
+    row = rows_by_name(planted(z, peak_gauge=4))["max_pressure_elevation"]
+    assert row.simulated == pytest.approx(offset / FT_H_F)
+    rule = validation.SPECS[NAME].rules["max_pressure_elevation"]
+    assert validation.check_of(rule, row.simulated, row.reference) == check
+
+
+def test_noise_after_the_peak_and_nan_on_short_records():
+    t = np.arange(0.0, 0.6, 1e-3)
+    rng = np.random.default_rng(3)
+    p_star = np.zeros((t.size, len(FT_GAUGES)))
+    p3 = FT_GAUGES.index(FT_P3)
+    p_star[:, p3] = 1.0 + 0.01 * rng.standard_normal(t.size)
+    p_star[100, p3] = 4.0                                         # the peak at t = 0.1 s
+    rows = rows_by_name(validation.flip_through_rows(t, p_star * RHO_G_HF, GAUGE_Z, t, np.full(t.size, FT_SWL), RHO))
+    window = (t >= 0.1 + 0.02) & (t <= 0.1 + 0.2)
+    expected = np.diff(p_star[window, p3]).std() / p_star[window, p3].mean()
+    assert rows["P3_step_noise"].simulated == pytest.approx(expected, rel=1e-12)
+    assert rows["P3_hf_rms"].simulated == pytest.approx(0.01, rel=0.25)
+    assert rows["wave_height_at_wall"].simulated == pytest.approx(0.0)
+    short = validation.flip_through_rows(t[:3], p_star[:3] * RHO_G_HF, GAUGE_Z, [], [], RHO)
+    for row in short:
+        if row.metric in ("P3_step_noise", "P3_hf_rms", "wave_height_at_wall"):
+            assert math.isnan(row.simulated), row.metric
+    empty = rows_by_name(validation.flip_through_rows([], np.zeros((0, len(FT_GAUGES))), GAUGE_Z, [], [], RHO))
+    assert all(math.isnan(row.simulated) for row in empty.values())
+
+
+def test_wave_height_measure_takes_the_strip_between_one_and_four_depths_upstream():
+    case = builtin_case(NAME)
+    x_wall, dx = wall_x(case), 0.01
+    # (x, z): in the strip at 0.2 m and 0.45 m upstream; outside it at 0.05 m (the run-up) and 0.6 m
+    pos = np.array([[x_wall - 0.2, 0.30], [x_wall - 0.45, 0.32], [x_wall - 0.05, 0.60], [x_wall - 0.6, 0.40]])
+    sim = SimpleNamespace(time=1.5, inactive=np.zeros(len(pos), dtype=bool), particles=SimpleNamespace(pos=pos))
+    assert validation._ft_measure(case, dx)(sim) == (1.5, pytest.approx(0.32 + 0.5 * dx))
+    sim.inactive[1] = True                                       # a frozen particle does not count
+    assert validation._ft_measure(case, dx)(sim) == (1.5, pytest.approx(0.30 + 0.5 * dx))
