@@ -89,7 +89,7 @@ def planted(z_gauges, peak_gauge: int, t_peak: float = 0.3, rise: float = 0.01, 
     """Wall pressures (Pa) with a triangle at P3 rising linearly from 0 to ``p3_peak`` p* over
     ``rise`` s before ``t_peak``, and the largest value (``largest`` p*) at gauge ``peak_gauge``
     2 ms later (P3 at 4/5 of its peak then); a surface top in the strip peaking 0.069 m above SWL
-    before the rise and twice that after the peak."""
+    before the peaks and twice that after them."""
     t = np.arange(0.0, t_end + 0.5 * dt, dt)
     p_star = np.zeros((t.size, len(FT_GAUGES)))
     p3 = FT_GAUGES.index(FT_P3)
@@ -98,7 +98,7 @@ def planted(z_gauges, peak_gauge: int, t_peak: float = 0.3, rise: float = 0.01, 
     p_star[k, peak_gauge] = largest
     wave_t = t[::100]
     wave_top = FT_SWL + FT_H_F * np.exp(-((wave_t - (t_peak - 0.05)) / 0.02) ** 2)
-    wave_top[wave_t >= t_peak + 0.001] = FT_SWL + 2.0 * FT_H_F  # the run-up after the peak is not the wave height
+    wave_top[wave_t >= t_peak + 0.2 * rise + 0.001] = FT_SWL + 2.0 * FT_H_F  # after the peak: not the wave height
     return validation.flip_through_rows(t, p_star * RHO_G_HF, z_gauges, wave_t, wave_top, RHO)
 
 
@@ -154,11 +154,11 @@ def test_noise_after_the_peak_and_nan_on_short_records():
     assert all(math.isnan(row.simulated) for row in empty.values())
 
 
-def test_wave_height_measure_takes_the_strip_between_one_and_four_depths_upstream():
+def test_wave_height_measure_takes_the_strip_between_two_and_six_depths_upstream():
     case = builtin_case(NAME)
     x_wall, dx = wall_x(case), 0.01
-    # (x, z): in the strip at 0.2 m and 0.45 m upstream; outside it at 0.05 m (the run-up) and 0.6 m
-    pos = np.array([[x_wall - 0.2, 0.30], [x_wall - 0.45, 0.32], [x_wall - 0.05, 0.60], [x_wall - 0.6, 0.40]])
+    # (x, z): in the strip at 0.3 m and 0.7 m upstream; outside it at 0.2 m (the run-up) and 0.8 m
+    pos = np.array([[x_wall - 0.3, 0.30], [x_wall - 0.7, 0.32], [x_wall - 0.2, 0.60], [x_wall - 0.8, 0.40]])
     sim = SimpleNamespace(time=1.5, inactive=np.zeros(len(pos), dtype=bool), particles=SimpleNamespace(pos=pos))
     assert validation._ft_measure(case, dx)(sim) == (1.5, pytest.approx(0.32 + 0.5 * dx))
     sim.inactive[1] = True                                       # a frozen particle does not count

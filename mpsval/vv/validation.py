@@ -597,7 +597,7 @@ FT_GAUGES = ("P1", "P2", "P3", "P4", "P5", "P6")
 FT_P3 = "P3"
 FT_ONSET = 0.5            # p* at P3 whose first crossing is the stated time origin of the rise
 FT_NOISE_AFTER = (0.02, 0.20)   # s after the P3 peak: the window of the noise metrics
-FT_STRIP = (FT_DEPTH, 4.0 * FT_DEPTH)   # m upstream of the wall: where the incident crest is measured
+FT_STRIP = (2.0 * FT_DEPTH, 6.0 * FT_DEPTH)   # m upstream of the wall: where the incident crest is measured
 FT_TARGET = 0.5           # |z_max - SWL| / H_F at most (issue 13, item 4)
 FT_PEAK = "the instant of the largest raw p* over all wall gauges (P1-P6)"
 FT_SRC = "Hattori et al. 1994 via the seed, Section 4.2 (mpsval/vv/data/hattori_flip_through.csv)"
@@ -619,14 +619,14 @@ def _ft_rules() -> dict[str, Rule]:
                                              "no reference series")
     rules["max_pressure_elevation"] = Rule(
         "H_F", f"(z of the gauge holding the largest raw p* over all gauges and steps - SWL) / H_F, SWL = "
-        f"{FT_SWL} m (the still-water level, at P3); target |value| <= {FT_TARGET} (the maximum within H_F/2 of the still-water level, "
-        "Cooker & Peregrine 1992 via the seed; issue 13), gated for every preset", FT_SRC,
+        f"{FT_SWL} m (the still-water level, at P3); target |value| <= {FT_TARGET} (the maximum within H_F/2 of "
+        "the still-water level, Cooker & Peregrine 1992 via the seed; issue 13), gated for every preset", FT_SRC,
         lambda s, r: abs(s - r) <= FT_TARGET)
     rules["wave_height_at_wall"] = Rule(
         "H_F", f"highest fluid particle top (z + l0/2) with x between {FT_STRIP[1] / FT_DEPTH:g} and "
         f"{FT_STRIP[0] / FT_DEPTH:g} still-water depths upstream of the wall, minus SWL, over H_F; maximum over the "
-        f"steps up to the origin of P3_rise_time (the incident crest before the water at the wall rises); "
-        "reported (the wave design aims at 1)", FT_SRC)
+        f"steps up to {FT_PEAK} (the incident crest passing, before it reaches the wall); reported (the wave "
+        "design aims at 1)", FT_SRC)
     rules["P3_step_noise"] = Rule("1", f"std of step-to-step differences of p* at P3 over {FT_NOISE_AFTER[0]}-"
                                   f"{FT_NOISE_AFTER[1]} s after its maximum over its mean (issue 12)",
                                   "no reference series")
@@ -686,7 +686,7 @@ def flip_through_rows(t, p, z_gauges, wave_t, wave_top, rho: float, swl: float =
     rows.append(Row("max_pressure_elevation", (z_gauges[gauge] - swl) / FT_H_F if gauge >= 0 else nan, 0.0,
                     gated=True))
     wave_t, wave_top = np.asarray(wave_t, dtype=np.float64), np.asarray(wave_top, dtype=np.float64)
-    before = (wave_t <= onset) & np.isfinite(wave_top)
+    before = (wave_t <= t[step] if step >= 0 else np.zeros(wave_t.shape, dtype=bool)) & np.isfinite(wave_top)
     rows.append(Row("wave_height_at_wall", float(wave_top[before].max() - swl) / FT_H_F if before.any() else nan,
                     1.0))
     span = (t3 + FT_NOISE_AFTER[0], t3 + FT_NOISE_AFTER[1])
