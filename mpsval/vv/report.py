@@ -56,11 +56,17 @@ FAILED_PREFIX = "failed:"
 PRESSURE_QUALITY = ("step_noise", "hf_rms")
 
 
+#: the groups of a V&V archive the report reads; an archive needs one at least
+ARCHIVE_GROUPS = ("convergence", "conservation", "validation")
+
+
 def write_report(archive_path: Path, out: Path) -> Path:
     """Writes ``out/index.html``, ``out/report.md`` and the figures in ``out/plots/``; returns the
     HTML file. Task archives are looked up relative to ``out``."""
     out = Path(out)
     tree = read_vv_archive(archive_path)
+    if not any(group in tree for group in ARCHIVE_GROUPS):
+        raise ValueError(f"it holds none of the groups {', '.join('/' + g for g in ARCHIVE_GROUPS)}")
     (out / PLOT_DIR).mkdir(parents=True, exist_ok=True)
     doc = Document("mpsval V&V report", build(tree, out, Path(archive_path).name))
     (out / MARKDOWN_NAME).write_text(markdown(doc))
