@@ -39,10 +39,12 @@ def vv_run(tmp_path_factory):
     from mpsval.vv import campaign
     from mpsval.vv.validation import CaseRuns
 
-    # one validation case at three resolutions in ratio 1.5, three steps each, every preset: the whole path
-    # (Dask tasks, their archives, the groups, the three-grid study, the report) in seconds
+    # a case at three resolutions in ratio 1.5 and one without pressure gauges, three steps each, every
+    # preset: the whole path (Dask tasks, their archives, the groups, the three-grid study, the report)
+    # in seconds
     test_profile = campaign.Profile("test", {2: (16, 24, 32, 48), 3: (12, 16, 24, 32)}, {2: 400, 3: 600}, (2.1,),
-                                    validation={"hydrostatic": CaseRuns((0.06, 0.04, 0.0266), 1.0, max_steps=3)})
+                                    validation={"hydrostatic": CaseRuns((0.06, 0.04, 0.0266), 1.0, max_steps=3),
+                                                "surge-front": CaseRuns((0.0365,), 1.0, max_steps=3)})
     out = tmp_path_factory.mktemp("vv")
     with pytest.MonkeyPatch.context() as patch:
         patch.setitem(campaign.PROFILES, "test", test_profile)

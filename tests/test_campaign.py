@@ -152,3 +152,9 @@ def test_runs_go_to_an_existing_scheduler_when_given_one(tmp_path):
         assert outcomes[task].status == ta.COMPLETE
         assert cluster.status.name == "running"  # run_tasks closed its client, not the user's cluster
     assert ta.task_attributes(tmp_path / task.archive)["status"] == ta.COMPLETE
+
+
+def test_the_report_of_a_case_without_gauges_shows_its_snapshots(vv_run):
+    page = (vv_run / "report.md").read_text()
+    assert "The case has no pressure gauge: no pressure history at dx = 0.0365 m." in page
+    assert (vv_run / "plots" / "snapshots_surge-front_dx0.0365.png").stat().st_size > 0

@@ -533,12 +533,16 @@ def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: 
         style = _history_style(ds, experiment, list(tasks.values()))
         stem = f"{case}_dx{float(dx):g}"
         labelled = {_run_label(p, t): t for p, t in tasks.items()}
-        history = plots.plot_pressure_history(labelled, style, f"{case}, dx = {float(dx):g} m",
-                                              out / PLOT_DIR / f"history_{stem}.png")
-        overlaid = ", ".join(f"{g}: `{ds.attrs.get(f'overlay_{g}')}`" for g in style.overlays) or "none"
-        blocks += [Heading(4, f"Pressure histories, dx = {float(dx):g} m"),
-                   Figure(f"{PLOT_DIR}/{history.name}", f"{style.pressure_label} against {style.time_label} at the "
-                          f"gauges {', '.join(style.gauges)} for every preset; experiment overlaid ({overlaid})")]
+        if style.gauges:
+            history = plots.plot_pressure_history(labelled, style, f"{case}, dx = {float(dx):g} m",
+                                                  out / PLOT_DIR / f"history_{stem}.png")
+            overlaid = ", ".join(f"{g}: `{ds.attrs.get(f'overlay_{g}')}`" for g in style.overlays) or "none"
+            blocks += [Heading(4, f"Pressure histories, dx = {float(dx):g} m"),
+                       Figure(f"{PLOT_DIR}/{history.name}", f"{style.pressure_label} against {style.time_label} at "
+                              f"the gauges {', '.join(style.gauges)} for every preset; experiment overlaid "
+                              f"({overlaid})")]
+        else:
+            blocks.append(Text(f"The case has no pressure gauge: no pressure history at dx = {float(dx):g} m."))
         instants = [float(v) for v in str(ds.attrs.get("snapshot_instants", "")).split()]
         with_snapshots = {p: key_snapshots(t, instants) for p, t in labelled.items()
                           if "snapshot_p" in t and t.sizes.get("snapshot", 0)}
