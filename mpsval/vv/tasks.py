@@ -173,21 +173,15 @@ class RunRecord:
     @classmethod
     def read(cls, path: Path) -> RunRecord:
         ds = ta.read_task_archive(path)
-        case = builtin_case(ds.attrs["case"])
-        complete = ds.attrs["status"] == ta.COMPLETE
-        empty = np.zeros((0, 0))
-        if complete:
-            last = ds.isel(snapshot=-1)
-            fluid = (ds.kind.values == KIND_FLUID) & (last.snapshot_active.values == 1)
-            pos = np.stack([last.snapshot_x.values, last.snapshot_z.values], axis=1).astype(np.float64)
-            vel = np.stack([last.snapshot_u.values, last.snapshot_w.values], axis=1).astype(np.float64)
-        return cls(case, str(ds.attrs["preset"]), float(ds.attrs["dx"]), str(ds.attrs["status"]),
-                   float(ds.attrs["wall_seconds"]),
-                   ds.time.values if complete else np.zeros(0),
-                   tuple(str(g) for g in ds.gauge.values) if complete else (),
-                   ds.pressure.values if complete else empty,
-                   ds.pressure_nearest_wall.values if complete else empty,
-                   ds.nearest_wall_z.values if complete else np.zeros(0),
-                   ds.sample.values if complete else empty,
-                   pos if complete else empty, vel if complete else empty,
-                   fluid if complete else np.zeros(0, dtype=bool))
+        head = (builtin_case(ds.attrs["case"]), str(ds.attrs["preset"]), float(ds.attrs["dx"]),
+                str(ds.attrs["status"]), float(ds.attrs["wall_seconds"]))
+        if head[3] != ta.COMPLETE:  # a failed run's archive holds its status only
+            empty = np.zeros((0, 0))
+            return cls(*head, np.zeros(0), (), empty, empty, np.zeros(0), empty, empty, empty,
+                       np.zeros(0, dtype=bool))
+        last = ds.isel(snapshot=-1)
+        return cls(*head, ds.time.values, tuple(str(g) for g in ds.gauge.values), ds.pressure.values,
+                   ds.pressure_nearest_wall.values, ds.nearest_wall_z.values, ds.sample.values,
+                   np.stack([last.snapshot_x.values, last.snapshot_z.values], axis=1).astype(np.float64),
+                   np.stack([last.snapshot_u.values, last.snapshot_w.values], axis=1).astype(np.float64),
+                   (ds.kind.values == KIND_FLUID) & (last.snapshot_active.values == 1))
