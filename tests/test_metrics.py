@@ -139,3 +139,30 @@ def test_area_ratio_of_a_stretched_and_a_sheared_cloud():
 def test_rms_speed():
     vel = np.array([[3.0, 4.0], [0.0, 0.0]])
     assert m.rms_speed(vel) == pytest.approx(np.sqrt(12.5))
+
+
+def wall_block(l0: float, wall: float = 1.0):
+    """A lattice block of fluid 0.2 m long and 0.2 m deep against a wall at x = ``wall``."""
+    x, z = np.meshgrid(np.arange(wall - 0.2 + 0.5 * l0, wall, l0), np.arange(0.5 * l0, 0.2, l0))
+    return x, z
+
+
+def test_trapped_air_is_the_enclosed_hole_not_an_opening_to_the_top_or_upstream():
+    l0, wall = 0.01, 1.0
+    box = (wall - 0.25, 0.0, wall, 0.45)
+    x, z = wall_block(l0, wall)
+    # 10 x 8 particles missing: air over the 9 l0 x 7 l0 their centres span, within the cells
+    # (l0/2) along its perimeter (32 l0 long): 63 l0^2 within 8 l0^2
+    hole = (abs(x - (wall - 0.1)) < 5 * l0) & (abs(z - 0.1) < 4 * l0)
+    assert m.trapped_air_area(x[~hole], z[~hole], l0, box) == pytest.approx(63 * l0**2, abs=8 * l0**2)
+    # a single missing particle leaves no dry cell; jitter of 0.15 l0 opens no gap
+    single = (abs(x - (wall - 0.1)) < 0.5 * l0) & (abs(z - 0.1) < 0.5 * l0)
+    assert m.trapped_air_area(x[~single], z[~single], l0, box) == 0.0
+    rng = np.random.default_rng(1)
+    assert m.trapped_air_area(x + 0.15 * l0 * rng.standard_normal(x.shape),
+                              z + 0.15 * l0 * rng.standard_normal(z.shape), l0, box) == 0.0
+    # a notch open to the air above, and a tunnel open to the upstream edge of the box: no pocket
+    notch = (abs(x - (wall - 0.1)) < 3 * l0) & (z > 0.15)
+    assert m.trapped_air_area(x[~notch], z[~notch], l0, box) == 0.0
+    tunnel = (x < wall - 0.05) & (abs(z - 0.1) < 2 * l0)
+    assert m.trapped_air_area(x[~tunnel], z[~tunnel], l0, (wall - 0.2, 0.0, wall, 0.45)) == 0.0

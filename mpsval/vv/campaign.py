@@ -72,14 +72,14 @@ QUICK_VALIDATION = {
     "dam-break-lobovsky": CaseRuns((0.03, 0.02, 0.0133), 1.2),
     "surge-front": CaseRuns((_L / 10,), 0.4),
     "hydrostatic": CaseRuns((0.015, 0.01, 0.0066), 1.0),
-    "flip-through-hattori": CaseRuns((0.0125,), 2.4),
+    "flip-through-hattori": CaseRuns((0.01,), 1.5),
 }
 FULL_VALIDATION = {
     "dam-break-hu-kashiwagi": CaseRuns((0.009, 0.006, 0.004), 0.9),
     "dam-break-lobovsky": CaseRuns((0.01125, 0.0075, 0.005), 1.2),
     "surge-front": CaseRuns((_L / 20, _L / 40), 0.4),
     "hydrostatic": CaseRuns((0.01, 0.0066, 0.0044), 2.0),
-    "flip-through-hattori": CaseRuns((0.01, 0.0075), 2.4),
+    "flip-through-hattori": CaseRuns((0.0075, 0.005), 1.5),
 }
 
 #: per_side values are 2^a 3^b (b <= 1), so that the lattice spacing 3/N is a binary fraction

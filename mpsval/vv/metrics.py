@@ -8,6 +8,7 @@ Pressures are passed already normalised (p / (rho g H)) unless a function says o
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 from scipy.spatial import Delaunay, cKDTree
 
 
@@ -181,3 +182,27 @@ def rms_speed(vel) -> float:
     """sqrt(mean_i |u_i|^2) over the particles given (pass the fluid particles)."""
     vel = np.asarray(vel, dtype=np.float64)
     return float(np.sqrt(np.mean((vel * vel).sum(axis=1))))
+
+
+def trapped_air_area(x, z, spacing: float, box: tuple[float, float, float, float]) -> float:
+    """Area (m^2) of the air enclosed by the fluid inside ``box`` = (x0, z0, x1, z1): the air pocket
+    of a wave impact on a wall at x = x1 above a bed at z = z0.
+
+    The box is cut into cells of spacing/2; a cell is wet within one ``spacing`` of a particle at
+    (x, z), which closes the gaps of a fluid lattice (at most spacing/sqrt(2) from a particle). The
+    dry cells whose connected group (4-neighbour) reaches neither the top edge nor the upstream edge
+    x = x0, through which the air above the water connects with the atmosphere, are the trapped air.
+    A gap of the particle disorder counts by its own size (a few cells); a pocket below a curling
+    crest counts by its area."""
+    x0, z0, x1, z1 = box
+    cell = 0.5 * spacing
+    nx, nz = int(np.ceil((x1 - x0) / cell)), int(np.ceil((z1 - z0) / cell))
+    occupied, _, _ = np.histogram2d(np.ravel(x).astype(np.float64), np.ravel(z).astype(np.float64), bins=(nx, nz),
+                                    range=((x0, x0 + nx * cell), (z0, z0 + nz * cell)))
+    reach = np.arange(-2, 3)
+    disc = (reach[:, None] ** 2 + reach[None, :] ** 2) * cell * cell <= spacing * spacing
+    dry = ~ndimage.binary_dilation(occupied > 0, structure=disc)
+    label, _ = ndimage.label(dry)
+    open_air = np.union1d(label[0, :], label[:, -1])
+    trapped = dry & ~np.isin(label, open_air[open_air > 0])
+    return float(np.count_nonzero(trapped) * cell * cell)

@@ -589,16 +589,22 @@ def _hydro_rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]
 #: (the seed, Section 4.2; mpsval/vv/data/hattori_flip_through.csv)
 FT_H_F = 0.069
 FT_C_S = 1500.0
-#: still-water depth at the wall (the seed) and the still-water level of the built-in flume, m above
-#: its lowest bed (mpsval/cases/flip-through-hattori: the bed at the wall lies 0.125 m above it)
+#: still-water depth at the wall (the seed), which on the built-in flume's flat bed is also the
+#: still-water level above the bed (mpsval/cases/flip-through-hattori)
 FT_DEPTH = 0.125
-FT_SWL = 0.25
+FT_SWL = 0.125
 #: the wall gauges, bottom to top, 0.02 m apart; P3 at the still-water level
 FT_GAUGES = ("P1", "P2", "P3", "P4", "P5", "P6")
 FT_P3 = "P3"
 FT_ONSET = 0.5            # p* at P3 whose first crossing is the stated time origin of the rise
 FT_NOISE_AFTER = (0.02, 0.20)   # s after the P3 peak: the window of the noise metrics
-FT_STRIP = (2.0 * FT_DEPTH, 6.0 * FT_DEPTH)   # m upstream of the wall: where the incident crest is measured
+#: m upstream of the wall: where the incident crest is measured (the piston's final face is 0.53 m,
+#: over 4 depths, from the wall)
+FT_STRIP = (1.0 * FT_DEPTH, 2.5 * FT_DEPTH)
+FT_WALL_STRIP = 1.5       # particle spacings from the wall: the fluid whose top is the water level at the wall
+#: the box of the air-pocket measure: the last 2 still-water depths before the wall, bed to 0.45 m
+FT_AIR_BOX = (2.0 * FT_DEPTH, 0.45)
+FT_AIR_BEFORE = 0.05      # s before the overall peak: the approach over which the pocket is measured
 FT_TARGET = 0.5           # |z_max - SWL| / H_F at most (issue 13, item 4)
 FT_PEAK = "the instant of the largest raw p* over all wall gauges (P1-P6)"
 FT_SRC = "Hattori et al. 1994 via the seed, Section 4.2 (mpsval/vv/data/hattori_flip_through.csv)"
@@ -623,11 +629,22 @@ def _ft_rules() -> dict[str, Rule]:
         f"{FT_SWL} m (the still-water level, at P3); target |value| <= {FT_TARGET} (the maximum within H_F/2 of "
         "the still-water level, Cooker & Peregrine 1992 via the seed; issue 13), gated for every preset", FT_SRC,
         lambda s, r: abs(s - r) <= FT_TARGET)
-    rules["wave_height_at_wall"] = Rule(
+    rules["crest_elevation"] = Rule(
         "H_F", f"highest fluid particle top (z + l0/2) with x between {FT_STRIP[1] / FT_DEPTH:g} and "
         f"{FT_STRIP[0] / FT_DEPTH:g} still-water depths upstream of the wall, minus SWL, over H_F; maximum over the "
-        f"steps up to {FT_PEAK} (the incident crest passing, before it reaches the wall); reported (the wave "
-        "design aims at 1)", FT_SRC)
+        f"steps up to {FT_PEAK} (the incident crest passing, before it reaches the wall); reported",
+        "no reference series")
+    rules["trough_at_wall"] = Rule(
+        "H_F", f"lowest water level at the wall (top of the fluid within {FT_WALL_STRIP:g} l0 of it) over the steps up "
+        f"to {FT_PEAK}, minus SWL, over H_F: the trough the crest meets; reported", "no reference series")
+    rules["wave_height_at_wall"] = Rule(
+        "H_F", "crest_elevation - trough_at_wall: the crest-to-trough height of the wave that strikes the wall; "
+        "reported against the seed's maximum wave height H_F (1 in these units)", FT_SRC)
+    rules["air_pocket_area"] = Rule(
+        "H_F^2", f"largest area of air enclosed by the fluid within {FT_AIR_BOX[0] / FT_DEPTH:g} still-water depths "
+        f"of the wall, bed to z = {FT_AIR_BOX[1]:g} m (mpsval.vv.metrics.trapped_air_area), over the "
+        f"{1000 * FT_AIR_BEFORE:g} ms before {FT_PEAK}, over H_F^2; reported: a flip-through traps none, so this "
+        "stays at the size of the gaps between disordered particles (about l0^2)", "no reference series")
     rules["P3_step_noise"] = Rule("1", f"std of step-to-step differences of p* at P3 over {FT_NOISE_AFTER[0]}-"
                                   f"{FT_NOISE_AFTER[1]} s after its maximum over its mean (issue 12)",
                                   "no reference series")
@@ -646,12 +663,16 @@ def _ft_experiment(directory):
 
 def _ft_measure(case: Case, dx: float):
     wall = next(g.position[0] for g in case.gauges if g.name == FT_P3)
+    box = (wall - FT_AIR_BOX[0], 0.0, wall, FT_AIR_BOX[1])
 
     def measure(sim):
         fluid = _fluid(sim)
         x, z = sim.particles.pos[fluid, 0], sim.particles.pos[fluid, 1]
         strip = (x >= wall - FT_STRIP[1]) & (x <= wall - FT_STRIP[0])
-        return sim.time, float(z[strip].max() + 0.5 * dx) if strip.any() else math.nan
+        at_wall = x >= wall - FT_WALL_STRIP * dx
+        return (sim.time, float(z[strip].max() + 0.5 * dx) if strip.any() else math.nan,
+                float(z[at_wall].max() + 0.5 * dx) if at_wall.any() else math.nan,
+                metrics.trapped_air_area(x, z, dx, box))
     return measure
 
 
@@ -665,10 +686,11 @@ def flip_through_peak(p) -> tuple[int, int]:
     return int(step), int(gauge)
 
 
-def flip_through_rows(t, p, z_gauges, wave_t, wave_top, rho: float, swl: float = FT_SWL) -> list[Row]:
+def flip_through_rows(t, p, z_gauges, samples, rho: float, swl: float = FT_SWL) -> list[Row]:
     """The rows of the flip-through case from the wall pressures ``p`` (Pa, steps x FT_GAUGES at
-    elevations ``z_gauges``, m) sampled at ``t`` (s) and the highest surface in the wave-height
-    strip (``wave_top``, m, at ``wave_t``); NaN where the record is too short for a metric."""
+    elevations ``z_gauges``, m) sampled at ``t`` (s) and the per-step ``samples`` of
+    :func:`_ft_measure` (rows: t in s, highest surface in the crest strip in m, water level at the
+    wall in m, trapped air in m^2); NaN where the record is too short for a metric."""
     nan = math.nan
     t = np.asarray(t, dtype=np.float64)
     p_star = np.asarray(p, dtype=np.float64).reshape(len(t), len(FT_GAUGES)) / (rho * GRAVITY * FT_H_F)
@@ -686,10 +708,19 @@ def flip_through_rows(t, p, z_gauges, wave_t, wave_top, rho: float, swl: float =
              for n, g in enumerate(FT_GAUGES)]
     rows.append(Row("max_pressure_elevation", (z_gauges[gauge] - swl) / FT_H_F if gauge >= 0 else nan, 0.0,
                     gated=True))
-    wave_t, wave_top = np.asarray(wave_t, dtype=np.float64), np.asarray(wave_top, dtype=np.float64)
-    before = (wave_t <= t[step] if step >= 0 else np.zeros(wave_t.shape, dtype=bool)) & np.isfinite(wave_top)
-    rows.append(Row("wave_height_at_wall", float(wave_top[before].max() - swl) / FT_H_F if before.any() else nan,
-                    1.0))
+    sample_t, crest, wall_level, air = np.asarray(samples, dtype=np.float64).reshape(-1, 4).T
+    before = sample_t <= t[step] if step >= 0 else np.zeros(sample_t.shape, dtype=bool)
+
+    def extreme(reduce, values, where):
+        where = where & np.isfinite(values)
+        return float(reduce(values[where])) if where.any() else nan
+
+    crest_elevation = (extreme(np.max, crest, before) - swl) / FT_H_F
+    trough = (extreme(np.min, wall_level, before) - swl) / FT_H_F
+    rows += [Row("crest_elevation", crest_elevation, nan), Row("trough_at_wall", trough, nan),
+             Row("wave_height_at_wall", crest_elevation - trough, 1.0),
+             Row("air_pocket_area", extreme(np.max, air, before & (sample_t >= t[step] - FT_AIR_BEFORE))
+                 / FT_H_F ** 2 if step >= 0 else nan, nan)]
     span = (t3 + FT_NOISE_AFTER[0], t3 + FT_NOISE_AFTER[1])
     rows.append(Row("P3_step_noise", step_noise(t, p3, span) if k3 >= 0 else nan, nan))
     rows.append(Row("P3_hf_rms", hf_rms(t, p3, span, SMOOTHING) if k3 >= 0 else nan, nan))
@@ -700,8 +731,7 @@ def _ft_rows(record: RunRecord, facts, preset: str, profile: str) -> list[Row]:
     case = record.case
     z = {g.name: g.position[1] for g in case.gauges}
     p = np.stack([record.probe(g) for g in FT_GAUGES], axis=1)
-    samples = record.samples.reshape(-1, 2)  # rows (t, highest surface in the strip), see _ft_measure
-    return flip_through_rows(record.times, p, [z[g] for g in FT_GAUGES], samples[:, 0], samples[:, 1], case.rho)
+    return flip_through_rows(record.times, p, [z[g] for g in FT_GAUGES], record.samples, case.rho)
 
 
 # --- experiment datasets ------------------------------------------------------------------------------
@@ -751,9 +781,10 @@ SPECS: dict[str, CaseSpec] = {
                             gci_metrics=("gauge_mean_error", "field_error")),
     "flip-through-hattori": CaseSpec(
         "flip-through-hattori", _ft_rules(), _ft_measure, _ft_rows, _ft_experiment,
-        History(FT_GAUGES, FT_H_F, FT_C_S / FT_H_F, "t C_s/H_F", instants=(1.2, 1.6, 2.0, 2.4)),
-        note="a DESIGNED flume (the seed gives no flume, slope or wave): Goring solitary wave over a 1:10 slope to "
-             "a shelf, still-water depth 0.125 m at the wall; the seed's Hattori facts normalise p* and t*"),
+        History(FT_GAUGES, FT_H_F, FT_C_S / FT_H_F, "t C_s/H_F", instants=(1.1, 1.2, 1.25, 1.3)),
+        note="a DESIGNED flume (the seed gives no flume, slope or wave): still water 0.125 m deep on a flat bed, a "
+             "piston that pulls back (a trough) then pushes (a crest), the wall where the crest's front arrives "
+             "vertical as the trough rises up it; the seed's Hattori facts normalise p* and t*"),
 }
 
 
