@@ -12,6 +12,7 @@ concern_modules = files(
   'mps_operators.f90',
   'mps_laplacian_hl.f90',
   'mps_ppe.f90',
+  'mps_sparse.f90',
   'mps_boundary.f90',
   'mps_error_compensation.f90',
   'mps_surface_asymmetry.f90',

@@ -29,6 +29,7 @@ module mps_api
   use mps_virtual_surface, only: void_weight, lattice_pair_weight_sum, lattice_surface_void_density, &
                                  virtual_number_density
   use mps_weight, only: kernel_pair_weight
+  use mps_sparse, only: csr_matvec, csr_l1_inverse, l1_jacobi
   implicit none
   private
 
@@ -47,6 +48,7 @@ module mps_api
   public :: api_gradient_difference, api_gradient_correction_matrices, api_corrected_gradient
   public :: api_hl_coefficient, api_hl_normalised_coefficient, api_laplacian_hl, api_fill_laplacian_matrix_hl, &
             api_neumann_wall_term_hl
+  public :: api_csr_matvec, api_csr_l1_inverse, api_l1_jacobi
   public :: api_void_weight, api_void_weight_hl, api_lattice_hl_weight_sum, api_lattice_surface_void_density, &
             api_virtual_number_density
 
@@ -624,5 +626,38 @@ contains
     real(c_double), intent(out) :: v(n)
     v = virtual_number_density(surface, nd, n0, flat)
   end subroutine api_virtual_number_density
+
+  !> y = A x for a CSR matrix (the products of the PPE's CG; mps_sparse).
+  subroutine api_csr_matvec(nrow, ncol, nnz, row_ptr, col, val, x, y, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: nrow, ncol, nnz
+    integer(c_int64_t), intent(in) :: row_ptr(0:nrow), col(nnz)
+    real(c_double), intent(in) :: val(nnz), x(ncol)
+    real(c_double), intent(out) :: y(nrow)
+    integer(c_int64_t), intent(out) :: info
+    call csr_matvec(nrow, ncol, nnz, row_ptr, col, val, x, y, info)
+  end subroutine api_csr_matvec
+
+  !> 1 / sum_j |a_ij| per row, the l1 diagonal of the l1-Jacobi smoother (Baker et al. 2011; mps_sparse).
+  subroutine api_csr_l1_inverse(nrow, nnz, row_ptr, val, inverse, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: nrow, nnz
+    integer(c_int64_t), intent(in) :: row_ptr(0:nrow)
+    real(c_double), intent(in) :: val(nnz)
+    real(c_double), intent(out) :: inverse(nrow)
+    integer(c_int64_t), intent(out) :: info
+    call csr_l1_inverse(nrow, nnz, row_ptr, val, inverse, info)
+  end subroutine api_csr_l1_inverse
+
+  !> l1-Jacobi sweeps x <- x + D_l1^-1 (b - A x) on a CSR system, in place (Baker et al. 2011; mps_sparse).
+  subroutine api_l1_jacobi(nrow, nnz, row_ptr, col, val, inverse, b, sweeps, x, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: nrow, nnz, sweeps
+    integer(c_int64_t), intent(in) :: row_ptr(0:nrow), col(nnz)
+    real(c_double), intent(in) :: val(nnz), inverse(nrow), b(nrow)
+    real(c_double), intent(inout) :: x(nrow)
+    integer(c_int64_t), intent(out) :: info
+    call l1_jacobi(nrow, nnz, row_ptr, col, val, inverse, b, sweeps, x, info)
+  end subroutine api_l1_jacobi
 
 end module mps_api

@@ -20,16 +20,18 @@ def system(dirichlet_band: bool = True):
     return matrix, rhs
 
 
-def test_solvers_agree():
+@pytest.mark.parametrize("smoother", ppe.SMOOTHERS)
+def test_solvers_agree(smoother):
     matrix, rhs = system()
     direct = ppe.solve(matrix, rhs, "direct")
     assert direct.residual < 1e-12
     for solver in ("cg", "amg"):
-        solution = ppe.solve(matrix, rhs, solver, tolerance=1e-10)
+        solution = ppe.solve(matrix, rhs, solver, tolerance=1e-10, smoother=smoother)
         assert solution.residual <= 1e-10
         # relative residual 1e-10 and a condition number below 1e4 here bound the error by 1e-6
         assert np.abs(solution.pressure - direct.pressure).max() <= 1e-6 * np.abs(direct.pressure).max()
-    assert ppe.solve(matrix, rhs, "amg", tolerance=1e-10).iterations < ppe.solve(matrix, rhs, "cg", tolerance=1e-10).iterations
+    assert ppe.solve(matrix, rhs, "amg", tolerance=1e-10, smoother=smoother).iterations \
+        < ppe.solve(matrix, rhs, "cg", tolerance=1e-10).iterations
 
 
 def test_confined_fluid_is_refused_as_singular():
@@ -138,7 +140,26 @@ def test_default_tolerance_error_is_far_below_the_pressure_scale(monkeypatch):
     sim.step()
     exact = solve(captured["matrix"], captured["rhs"], "direct", compressibility_shift=captured["shift"]).pressure
     pressure_scale = 1000.0 * 9.81 * 0.3  # rho g H of the column
-    for solver in ("cg", "amg"):
+    for solver, smoother in (("cg", "gauss-seidel"), ("amg", "gauss-seidel"), ("amg", "l1-jacobi")):
         approximate = solve(captured["matrix"], captured["rhs"], solver, options.ppe_tolerance,
-                            compressibility_shift=captured["shift"]).pressure
-        assert np.abs(approximate - exact).max() <= 1e-4 * pressure_scale, solver
+                            compressibility_shift=captured["shift"], smoother=smoother).pressure
+        assert np.abs(approximate - exact).max() <= 1e-4 * pressure_scale, (solver, smoother)
+
+
+def test_l1_jacobi_cycle_is_symmetric_and_positive_as_a_cg_preconditioner_must_be():
+    matrix, _ = system()
+    a = (-matrix).tocsr()
+    cycle = ppe.VCycle(a, "l1-jacobi")
+    rng = np.random.default_rng(3)
+    u, v = rng.normal(size=(2, a.shape[0]))
+    # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0
+    assert abs(cycle(u) @ v - u @ cycle(v)) <= 1e-12 * abs(cycle(u) @ v)
+    assert cycle(u) @ u > 0.0
+    # the fine level smooths: the cycle differs from the Gauss-Seidel one, both reduce the error
+    assert not np.allclose(cycle(u), ppe.VCycle(a)(u))
+
+
+def test_unknown_smoother_is_refused_by_name():
+    matrix, _ = system()
+    with pytest.raises(ValueError, match="ppe_smoother = 'jacobi'; choose one of gauss-seidel, l1-jacobi"):
+        ppe.VCycle((-matrix).tocsr(), "jacobi")

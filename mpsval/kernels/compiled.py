@@ -676,3 +676,57 @@ def virtual_number_density(surface, nd, n0, void_flat) -> np.ndarray:
     nd = float_vector("nd", nd)
     return _api.api_virtual_number_density(surface=_surface_flags(surface, nd.size), nd=nd, n0=positive("n0", n0),
                                            flat=positive("void_flat", void_flat), n=nd.size)
+
+
+class CsrMatrix:
+    """A square or rectangular scipy CSR matrix with its arrays as the sparse kernels take them
+    (int64 offsets and columns, float64 values, all contiguous), converted and checked once for
+    the many products of a solve: the kernels check only the sizes and the offsets' end points."""
+
+    def __init__(self, matrix):
+        matrix = sp.csr_matrix(matrix)
+        self.shape = matrix.shape
+        self.row_ptr = np.ascontiguousarray(matrix.indptr, dtype=np.int64)
+        self.col = np.ascontiguousarray(matrix.indices, dtype=np.int64)
+        self.val = np.ascontiguousarray(matrix.data, dtype=np.float64)
+        if self.row_ptr.size != self.shape[0] + 1 or self.row_ptr[0] != 0 or self.row_ptr[-1] != self.val.size \
+                or np.any(np.diff(self.row_ptr) < 0):
+            raise ValueError("CsrMatrix: the row offsets must rise from 0 to the number of stored entries")
+        if self.col.size != self.val.size or (self.col.size and (self.col.min() < 0 or self.col.max() >= self.shape[1])):
+            raise ValueError(f"CsrMatrix: a column index lies outside 0..{self.shape[1] - 1}")
+        if not np.isfinite(self.val).all():
+            raise ValueError("CsrMatrix: the matrix holds NaN or Inf")
+
+    def _common(self) -> dict:
+        return {"nrow": self.shape[0], "nnz": self.val.size, "row_ptr": self.row_ptr, "val": self.val}
+
+
+def csr_matvec(matrix: CsrMatrix, x) -> np.ndarray:
+    """A x, each row summed in its stored order on one thread: equal bit for bit to scipy's
+    product and the same at any thread count (mps_sparse)."""
+    x = float_array("x", x, (matrix.shape[1],))
+    y, info = _api.api_csr_matvec(ncol=matrix.shape[1], col=matrix.col, x=x, **matrix._common())
+    _check_info("csr_matvec", info)
+    return y
+
+
+def csr_l1_inverse(matrix: CsrMatrix) -> np.ndarray:
+    """1 / sum_j |a_ij| per row (0 for an empty row): the l1 diagonal of :func:`l1_jacobi`."""
+    inverse, info = _api.api_csr_l1_inverse(**matrix._common())
+    _check_info("csr_l1_inverse", info)
+    return inverse
+
+
+def l1_jacobi(matrix: CsrMatrix, inverse, b, x, sweeps: int) -> np.ndarray:
+    """``sweeps`` l1-Jacobi iterations x <- x + D_l1^-1 (b - A x) from ``x`` (Baker, Falgout, Kolev
+    & Yang 2011), on a new array: a smoother that threads without colouring (mps_sparse)."""
+    n = matrix.shape[0]
+    if matrix.shape[1] != n:
+        raise ValueError(f"l1_jacobi needs a square matrix, got shape {matrix.shape}")
+    if isinstance(sweeps, bool) or int(sweeps) != sweeps or sweeps < 0:
+        raise ValueError(f"sweeps must be a non-negative integer, got {sweeps!r}")
+    out = np.array(float_array("x", x, (n,)), dtype=np.float64, order="C", copy=True)
+    info = _api.api_l1_jacobi(col=matrix.col, inverse=float_array("inverse", inverse, (n,)),
+                              b=float_array("b", b, (n,)), sweeps=int(sweeps), x=out, **matrix._common())
+    _check_info("l1_jacobi", info)
+    return out

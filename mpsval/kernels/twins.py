@@ -426,3 +426,22 @@ def lattice_surface_void_density(dim: int, re_over_l0: float) -> float:
 def virtual_number_density(surface, nd, n0, void_flat) -> np.ndarray:
     """min(V_flat, max(n0 - n*, 0)) at the surface rows, 0 elsewhere."""
     return np.where(surface == 1, np.minimum(void_flat, np.maximum(n0 - nd, 0.0)), 0.0)
+
+
+def csr_matvec(matrix, x) -> np.ndarray:
+    """A x by scipy (the twin of the threaded product)."""
+    return sp.csr_matrix(matrix) @ np.asarray(x, dtype=np.float64)
+
+
+def csr_l1_inverse(matrix) -> np.ndarray:
+    """1 / sum_j |a_ij| per row, 0 for an empty row."""
+    total = np.asarray(abs(sp.csr_matrix(matrix)).sum(axis=1)).ravel()
+    return np.divide(1.0, total, out=np.zeros_like(total), where=total > 0.0)
+
+
+def l1_jacobi(matrix, inverse, b, x, sweeps: int) -> np.ndarray:
+    """x <- x + D_l1^-1 (b - A x), ``sweeps`` times."""
+    a, x = sp.csr_matrix(matrix), np.array(x, dtype=np.float64)
+    for _ in range(sweeps):
+        x = x + inverse * (b - a @ x)
+    return x

@@ -74,6 +74,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
     # mps_virtual_surface)
     "free_surface_stabilisation": ("none", "space-potential", "virtual-particles"),
     "ppe_solver": ("direct", "cg", "amg"),
+    # the smoother of the fine level of the amg V-cycle (mpsval.method.ppe.VCycle)
+    "ppe_smoother": ("gauss-seidel", "l1-jacobi"),
 }
 
 
@@ -143,6 +145,9 @@ class MethodOptions:
       dx = 5 mm (``make bench``: reports/bench/dam_break.csv, column ``ppe_solve`` per ``solver``)
       and the one whose iterations stay flat as the particle count grows (reports/bench/
       scaling.csv, column ``iterations`` against ``n``).
+    - ppe_smoother = "gauss-seidel": pyamg's Gauss-Seidel on every level of the V-cycle, as the
+      preconditioner was measured with; "l1-jacobi" smooths the fine level with the threaded l1-Jacobi
+      kernel of mps_sparse instead (issue 15; its cost against Gauss-Seidel: benchmarks/compare.py).
     - ppe_tolerance = 1e-6 (relative residual of the iterative solvers): the solver error it
       leaves must stay far below the pressure noise of the method; tests/test_ppe.py bounds it by
       1e-4 rho g H against the direct solution on the dam break.
@@ -348,6 +353,7 @@ class MethodOptions:
     dt_max: float = 1.0e-3
     viscous_number: float = 0.125
     ppe_solver: str = "amg"
+    ppe_smoother: str = "gauss-seidel"
     ppe_tolerance: float = 1.0e-6
     ppe_max_iterations: int = 2000
     clip_negative_pressure: bool = True

@@ -18,7 +18,15 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.sparse import csgraph
 
+from mpsval.kernels import compiled as fk
+
 SOLVERS = ("direct", "cg", "amg")
+#: smoothers of the V-cycle's fine level: pyamg's Gauss-Seidel (sequential), or l1-Jacobi on the
+#: threaded kernels of mps_sparse
+SMOOTHERS = ("gauss-seidel", "l1-jacobi")
+#: l1-Jacobi sweeps before and after the coarse correction: each costs one product with the fine
+#: matrix, as one Gauss-Seidel sweep does
+L1_JACOBI_SWEEPS = 2
 
 
 class PPEError(RuntimeError):
@@ -47,9 +55,14 @@ class VCycle:
 
     pyamg's own ``aspreconditioner`` runs its general solve loop, which computes the residual norm
     before and after the cycle: two extra products with the fine matrix per application, a third
-    of the cost of a CG iteration here."""
+    of the cost of a CG iteration here. On the fine level the residual is the threaded product of
+    mps_sparse (equal bit for bit to scipy's), and with ``smoother = "l1-jacobi"`` the smoothing
+    too: L1_JACOBI_SWEEPS sweeps before and after, the same sweeps both times, so that the cycle
+    stays symmetric; the coarse levels keep pyamg's Gauss-Seidel."""
 
-    def __init__(self, a: sp.csr_matrix):
+    def __init__(self, a: sp.csr_matrix, smoother: str = "gauss-seidel"):
+        if smoother not in SMOOTHERS:
+            raise ValueError(f"ppe_smoother = {smoother!r}; choose one of {', '.join(SMOOTHERS)}")
         import pyamg
 
         # pyamg starts its spectral-radius estimates from numpy's global generator: a fixed seed
@@ -62,19 +75,26 @@ class VCycle:
         finally:
             np.random.set_state(saved)
         self.levels = self.hierarchy.levels
+        self.fine = fk.CsrMatrix(self.levels[0].A)
+        self.l1_inverse = fk.csr_l1_inverse(self.fine) if smoother == "l1-jacobi" else None
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
         return self._cycle(0, np.ravel(b))
+
+    def _smooth(self, depth: int, level, x: np.ndarray, b: np.ndarray, smoother) -> np.ndarray:
+        if depth == 0 and self.l1_inverse is not None:
+            return fk.l1_jacobi(self.fine, self.l1_inverse, b, x, L1_JACOBI_SWEEPS)
+        smoother(level.A, x, b)
+        return x
 
     def _cycle(self, depth: int, b: np.ndarray) -> np.ndarray:
         level = self.levels[depth]
         if depth == len(self.levels) - 1:
             return self.hierarchy.coarse_solver(level.A, b)
-        x = np.zeros_like(b)
-        level.presmoother(level.A, x, b)
-        x += level.P @ self._cycle(depth + 1, level.R @ (b - level.A @ x))
-        level.postsmoother(level.A, x, b)
-        return x
+        x = self._smooth(depth, level, np.zeros_like(b), b, level.presmoother)
+        product = fk.csr_matvec(self.fine, x) if depth == 0 else level.A @ x
+        x += level.P @ self._cycle(depth + 1, level.R @ (b - product))
+        return self._smooth(depth, level, x, b, level.postsmoother)
 
     def operator(self, shape: tuple[int, int]) -> spla.LinearOperator:
         return spla.LinearOperator(shape, matvec=self, dtype=np.float64)
@@ -100,9 +120,10 @@ class HierarchyCache:
     ``amg`` rows). The hierarchy and the counters are part of the simulation's restart state.
     """
 
-    def __init__(self, size: int, setup_cost: float = 25.0):
+    def __init__(self, size: int, setup_cost: float = 25.0, smoother: str = "gauss-seidel"):
         self.size = int(size)
         self.setup_cost = float(setup_cost)
+        self.smoother = smoother
         self._hierarchy = None
         self._system: sp.csr_matrix | None = None
         self._baseline: int | None = None
@@ -125,7 +146,7 @@ class HierarchyCache:
     def _set_up(self, system: sp.csr_matrix) -> None:
         start = time.perf_counter()
         self._system = system
-        self._hierarchy = VCycle(system)
+        self._hierarchy = VCycle(system, self.smoother)
         self.setup_seconds += time.perf_counter() - start
         self.setups += 1
 
@@ -208,11 +229,13 @@ def relative_residual(a: sp.csr_matrix, x: np.ndarray, b: np.ndarray) -> float:
 
 def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tolerance: float = 1e-9,
           max_iterations: int = 2000, guess: np.ndarray | None = None,
-          compressibility_shift: float = 0.0, reuse: tuple[HierarchyCache, np.ndarray] | None = None) -> PPESolution:
+          compressibility_shift: float = 0.0, reuse: tuple[HierarchyCache, np.ndarray] | None = None,
+          smoother: str = "gauss-seidel") -> PPESolution:
     """Solves (laplacian - compressibility_shift I) @ p = rhs for the unknown pressures.
 
     ``reuse`` = (cache, rows): with ``amg``, the hierarchy of the cache preconditions the system,
-    whose unknowns are the particles ``rows`` of the cache's particle set."""
+    whose unknowns are the particles ``rows`` of the cache's particle set (and its smoother is the
+    cache's). The CG's products with the matrix are the threaded ones of mps_sparse."""
     if solver not in SOLVERS:
         raise ValueError(f"ppe_solver = {solver!r}; choose one of {', '.join(SOLVERS)}")
     size = laplacian.shape[0]
@@ -243,13 +266,15 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
             cache, rows = reuse
             preconditioner = cache.preconditioner(a, rows)
         else:
-            preconditioner = VCycle(a).operator(a.shape)
+            preconditioner = VCycle(a, smoother).operator(a.shape)
         counter = {"iterations": 0}
 
         def count(_):
             counter["iterations"] += 1
 
-        x, status = spla.cg(a, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
+        threaded = fk.CsrMatrix(a)
+        product = spla.LinearOperator(a.shape, matvec=lambda v: fk.csr_matvec(threaded, np.ravel(v)), dtype=np.float64)
+        x, status = spla.cg(product, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
                             callback=count)
         iterations = counter["iterations"]
         if reuse is not None and solver == "amg":

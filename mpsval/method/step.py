@@ -126,7 +126,7 @@ class Simulation:
         self.cache = NeighbourCache(options.re_max_over_l0 * dx, options.re_n_over_l0 * dx,
                                     options.neighbour_skin_over_l0 * dx, self.n_pressure)
         # the AMG preconditioner of one step serves the following ones (ppe.HierarchyCache)
-        self.hierarchy = ppe.HierarchyCache(self.n_pressure)
+        self.hierarchy = ppe.HierarchyCache(self.n_pressure, smoother=self.options.ppe_smoother)
         self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
         self.number_density = np.zeros(self.particles.n)
         self.free_surface = np.zeros(self.particles.n, dtype=bool)
@@ -383,7 +383,7 @@ class Simulation:
             solution = ppe.solve(matrix, rhs, o.ppe_solver, o.ppe_tolerance,
                                  o.ppe_max_iterations, guess=part.p[unknown],
                                  compressibility_shift=self.case.rho * o.compressibility / dt**2,
-                                 reuse=(self.hierarchy, np.flatnonzero(unknown)))
+                                 reuse=(self.hierarchy, np.flatnonzero(unknown)), smoother=o.ppe_smoother)
         except ppe.PPEError as error:
             raise SimulationError(str(error), self.step_index + 1, self.time + dt) from error
         t0 = lap("ppe_solve", t0)
