@@ -3,12 +3,16 @@
 The baseline is checked out as a git worktree under ``build/baseline-<rev>`` and installed
 (``pip install --target``, no build isolation, the main venv's build tools) beside it; then the
 same measurement runs alternately in the baseline and in the working tree, ``--rounds`` times,
-each in a fresh interpreter: the 2-D Lobovsky dam break with cmps-hs at dx = 5 mm, ``--steps``
-steps from the start, 1 thread, each code with its own default options unless ``--option``
-gives some (as ``name=value``, JSON values). The best round of each is printed (the machine is
-shared: the least disturbed round is the closest to the code's own cost), with the ratio.
+each in a fresh interpreter: the 2-D Lobovsky dam break with ``--preset`` (cmps-hs) at dx = 5 mm,
+``--steps`` steps from the start, ``--threads`` threads (1), each code with its own default options
+unless ``--option`` gives some (as ``name=value``, JSON values) to both or ``--after-option`` to the
+working tree alone (an option the baseline does not have). The best round of each is printed (the
+machine is shared: the least disturbed round is the closest to the code's own cost), with the
+ratio: microseconds per particle-step, and what a user pays, wall seconds per simulated second,
+beside the steps per simulated second.
 
     python benchmarks/compare.py --baseline 90df2c2
+    python benchmarks/compare.py --baseline HEAD --after-option ppe_smoother='"l1-jacobi"' --threads 2
 """
 
 from __future__ import annotations
@@ -42,9 +46,9 @@ except ImportError:  # a baseline from before the package layout of issue 10
     from mpsval import kernels as fk
     from mpsval.options import method_options
     from mpsval.solver import Simulation
-steps, overrides = int(sys.argv[1]), json.loads(sys.argv[2])
-fk.set_threads(1)
-options = method_options("cmps-hs", overrides)
+steps, overrides, preset, threads = int(sys.argv[1]), json.loads(sys.argv[2]), sys.argv[3], int(sys.argv[4])
+fk.set_threads(threads)
+options = method_options(preset, overrides)
 sim = Simulation(builtin_case("dam-break-lobovsky"), options, 0.005, on_leave="deactivate")
 phases, iterations = {}, 0
 start = time.perf_counter()
@@ -56,6 +60,7 @@ for _ in range(steps):
 wall = time.perf_counter() - start
 per = 1e6 / (steps * sim.particles.n)
 print(json.dumps({"us": wall * per, "iterations": iterations / steps, "time": sim.time,
+                  "wall_per_simulated_s": wall / sim.time, "steps_per_simulated_s": steps / sim.time,
                   "solver": options.ppe_solver, "tolerance": options.ppe_tolerance,
                   **{name: seconds * per for name, seconds in phases.items()}}))
 """
@@ -76,8 +81,8 @@ def install_baseline(rev: str) -> Path:
     return site
 
 
-def measure(site: Path | None, steps: int, overrides: dict) -> dict:
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+def measure(site: Path | None, steps: int, overrides: dict, preset: str = "cmps-hs", threads: int = 1) -> dict:
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
     env.setdefault("OMP_WAIT_POLICY", "passive")
     if site is not None:
         env["MPSVAL_BASELINE_SITE"] = str(site)
@@ -85,7 +90,8 @@ def measure(site: Path | None, steps: int, overrides: dict) -> dict:
     else:
         env.pop("MPSVAL_BASELINE_SITE", None)
         cwd = ROOT
-    done = subprocess.run([sys.executable, "-c", MEASURE, str(steps), json.dumps(overrides)], env=env, cwd=cwd,
+    done = subprocess.run([sys.executable, "-c", MEASURE, str(steps), json.dumps(overrides), preset, str(threads)],
+                          env=env, cwd=cwd,
                           capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"measurement failed ({'baseline' if site else 'working tree'}):\n{done.stderr}")
@@ -98,29 +104,42 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--option", action="append", default=[], help="name=value (JSON value), both sides")
+    parser.add_argument("--after-option", action="append", default=[],
+                        help="name=value (JSON value), the working tree only")
+    parser.add_argument("--preset", default="cmps-hs")
+    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
-    overrides = {}
-    for item in args.option:
-        name, _, value = item.partition("=")
-        overrides[name] = json.loads(value)
+    overrides, after_overrides = parse_options(args.option), parse_options(args.after_option)
     site = install_baseline(args.baseline)
     best: dict[str, dict] = {}
     for _ in range(args.rounds):
-        for label, where in ((f"baseline {args.baseline}", site), ("working tree", None)):
-            result = measure(where, args.steps, overrides)
+        for label, where, options in ((f"baseline {args.baseline}", site, overrides),
+                                      ("working tree", None, {**overrides, **after_overrides})):
+            result = measure(where, args.steps, options, args.preset, args.threads)
             if label not in best or result["us"] < best[label]["us"]:
                 best[label] = result
-    print(f"dam break (Lobovsky), cmps-hs, dx = 5 mm, {args.steps} steps from the start, 1 thread, "
-          f"best of {args.rounds} alternating rounds; us per particle-step")
+    print(f"dam break (Lobovsky), {args.preset}, dx = 5 mm, {args.steps} steps from the start, {args.threads} "
+          f"thread(s), best of {args.rounds} alternating rounds; us per particle-step by phase, and wall seconds and "
+          "steps per simulated second" + (f"; working tree with {after_overrides}" if after_overrides else ""))
     header = f"{'code':<22}{'PPE solver':>11}{'tolerance':>10}{'total':>8}" + "".join(f"{p:>14}" for p in PHASES) \
-        + f"{'PPE it/step':>13}{'t end (s)':>11}"
+        + f"{'PPE it/step':>13}{'t end (s)':>11}{'wall s/sim s':>14}{'steps/sim s':>13}"
     print(header)
     print("-" * len(header))
     for label, r in best.items():
         print(f"{label:<22}{r['solver']:>11}{r['tolerance']:>10.0e}{r['us']:>8.2f}"
-              + "".join(f"{r.get(p, 0.0):>14.2f}" for p in PHASES) + f"{r['iterations']:>13.1f}{r['time']:>11.4f}")
+              + "".join(f"{r.get(p, 0.0):>14.2f}" for p in PHASES) + f"{r['iterations']:>13.1f}{r['time']:>11.4f}"
+              + f"{r['wall_per_simulated_s']:>14.1f}{r['steps_per_simulated_s']:>13.0f}")
     before, after = best.values()
-    print(f"\nbaseline / working tree: {before['us'] / after['us']:.2f}x")
+    print(f"\nbaseline / working tree: {before['us'] / after['us']:.2f}x per particle-step, "
+          f"{before['wall_per_simulated_s'] / after['wall_per_simulated_s']:.2f}x per simulated second")
+
+
+def parse_options(items: list[str]) -> dict:
+    overrides = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        overrides[name] = json.loads(value)
+    return overrides
 
 
 if __name__ == "__main__":

@@ -69,10 +69,12 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
     iterations = rebuilds = 0
     error = ""
     done = 0
+    simulated_from = sim.time
     try:
         for _ in range(warmup):
             sim.step()
         setups = sim.hierarchy.setups
+        simulated_from = sim.time
         start = time.perf_counter()
         for _ in range(steps):
             stats = sim.step()
@@ -86,8 +88,9 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
         error, wall = str(failure), math.nan
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     per = 1e6 / (max(done, 1) * n)
+    simulated = sim.time - simulated_from if done else math.nan
     return {"preset": preset, "solver": solver, "threads": threads, "dx": dx, "n": n, "steps": done, "time": sim.time,
-            "us": wall * per, **{name: seconds * per for name, seconds in phases.items()},
+            "us": wall * per, "wall_per_simulated_s": wall / simulated, "steps_per_simulated_s": done / simulated, **{name: seconds * per for name, seconds in phases.items()},
             "iterations": iterations / max(done, 1), "neighbour_rebuilds": rebuilds,
             "multigrid_setups": sim.hierarchy.setups - setups if not error else 0,
             # one set-up, per particle: what a rebuild of the hierarchy adds to the step it falls in
@@ -166,7 +169,8 @@ def main() -> None:
     columns += [(name, name, ".2f") for name in PHASES]
     columns += [("PPE it/step", "iterations", ".1f"), ("list rebuilds", "neighbour_rebuilds", "d"),
                 ("AMG set-ups", "multigrid_setups", "d"), ("us/particle per set-up", "setup_us", ".2f"),
-                ("bytes/particle", "bytes_per_particle", ".0f"), ("t end (s)", "time", ".4f")]
+                ("bytes/particle", "bytes_per_particle", ".0f"), ("t end (s)", "time", ".4f"),
+                ("wall s/sim s", "wall_per_simulated_s", ".1f"), ("steps/sim s", "steps_per_simulated_s", ".0f")]
     print_table(dam, columns)
     one = fastest["us"]
     print(f"\nfastest at 1 thread: {fastest['solver']}; 1 -> 2 threads speed-up {one / dam[-1]['us']:.2f}")
@@ -226,7 +230,8 @@ def report_scaling(scaling: list[dict]) -> None:
     columns += [(name, name, ".2f") for name in PHASES[:4]]
     columns += [("PPE it/step", "iterations", ".1f"), ("list rebuilds", "neighbour_rebuilds", "d"),
                ("AMG set-ups", "multigrid_setups", "d"), ("us/particle per set-up", "setup_us", ".2f"),
-               ("bytes/particle", "bytes_per_particle", ".0f"), ("vs smallest N", "relative", ".2f")]
+               ("bytes/particle", "bytes_per_particle", ".0f"), ("vs smallest N", "relative", ".2f"),
+               ("wall s/sim s", "wall_per_simulated_s", ".1f"), ("steps/sim s", "steps_per_simulated_s", ".0f")]
     for solver in SOLVERS:
         rows = [dict(r, dx_mm=r["dx"] * 1e3) for r in scaling if r["solver"] == solver]
         if not rows:
