@@ -90,7 +90,8 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
     per = 1e6 / (max(done, 1) * n)
     simulated = sim.time - simulated_from if done else math.nan
     return {"preset": preset, "solver": solver, "threads": threads, "dx": dx, "n": n, "steps": done, "time": sim.time,
-            "us": wall * per, "wall_per_simulated_s": wall / simulated, "steps_per_simulated_s": done / simulated, **{name: seconds * per for name, seconds in phases.items()},
+            "us": wall * per, "wall_per_simulated_s": wall / simulated,
+            "steps_per_simulated_s": done / simulated, **{name: seconds * per for name, seconds in phases.items()},
             "iterations": iterations / max(done, 1), "neighbour_rebuilds": rebuilds,
             "multigrid_setups": sim.hierarchy.setups - setups if not error else 0,
             # one set-up, per particle: what a rebuild of the hierarchy adds to the step it falls in

@@ -2,6 +2,8 @@
 to scipy's and the same at 1 and 2 threads, the l1-Jacobi smoother against its NumPy twin, and
 the checks of the matrix they take."""
 
+import itertools
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -40,7 +42,7 @@ def test_product_equals_scipys_bit_for_bit_at_one_and_two_threads():
         expected = matrix @ x
         m = fk.CsrMatrix(matrix)
         for threads in (1, 2):
-            np.testing.assert_array_equal(at_threads(threads, lambda: fk.csr_matvec(m, x)), expected)
+            np.testing.assert_array_equal(at_threads(threads, lambda m=m, x=x: fk.csr_matvec(m, x)), expected)
     np.testing.assert_array_equal(fk.csr_matvec(fk.CsrMatrix(a), x := np.ones(a.shape[1])), twins.csr_matvec(a, x))
 
 
@@ -57,7 +59,7 @@ def test_l1_jacobi_matches_its_twin_is_thread_independent_and_converges():
     np.testing.assert_allclose(one, twins.l1_jacobi(a, inverse, b, x0, 5), rtol=0, atol=1e-12 * np.abs(one).max())
     # the error falls in the energy norm at every sweep (l1-Jacobi converges for any SPD matrix)
     errors = [np.sqrt((x - exact) @ a @ (x - exact)) for x in (fk.l1_jacobi(m, inverse, b, x0, k) for k in range(5))]
-    assert all(later < earlier for earlier, later in zip(errors, errors[1:]))
+    assert all(later < earlier for earlier, later in itertools.pairwise(errors))
     np.testing.assert_array_equal(fk.l1_jacobi(m, inverse, b, x0, 0), x0)
 
 
@@ -74,7 +76,7 @@ def test_bad_matrices_and_vectors_are_refused_by_name():
     a = sp.csr_matrix(np.eye(3))
     bad_column = sp.csr_matrix((np.ones(3), np.array([0, 1, 5]), np.array([0, 1, 2, 3])), shape=(3, 6))
     bad_column.indices[2] = 7  # outside the 6 columns (scipy does not check after construction)
-    with pytest.raises(ValueError, match="column index lies outside 0..5"):
+    with pytest.raises(ValueError, match=r"column index lies outside 0\.\.5"):
         fk.CsrMatrix(bad_column)
     with pytest.raises(ValueError, match="NaN or Inf"):
         fk.CsrMatrix(sp.csr_matrix(np.diag([1.0, np.nan, 1.0])))
