@@ -155,7 +155,7 @@ def test_l1_jacobi_cycle_is_symmetric_and_positive_as_a_cg_preconditioner_must_b
     # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0
     assert abs(cycle(u) @ v - u @ cycle(v)) <= 1e-12 * abs(cycle(u) @ v)
     assert cycle(u) @ u > 0.0
-    # the fine level smooths: the cycle differs from the Gauss-Seidel one, both reduce the error
+    # the fine level is smoothed by l1-Jacobi: the cycle is not the Gauss-Seidel one
     assert not np.allclose(cycle(u), ppe.VCycle(a)(u))
 
 
