@@ -55,10 +55,10 @@ class VCycle:
 
     pyamg's own ``aspreconditioner`` runs its general solve loop, which computes the residual norm
     before and after the cycle: two extra products with the fine matrix per application, a third
-    of the cost of a CG iteration here. On the fine level the residual is the threaded product of
-    mps_sparse (equal bit for bit to scipy's), and with ``smoother = "l1-jacobi"`` the smoothing
-    too: L1_JACOBI_SWEEPS sweeps before and after, the same sweeps both times, so that the cycle
-    stays symmetric; the coarse levels keep pyamg's Gauss-Seidel."""
+    of the cost of a CG iteration here. With ``smoother = "l1-jacobi"`` the fine level is smoothed
+    by the threaded kernels of mps_sparse, L1_JACOBI_SWEEPS sweeps before and after (the same both
+    times, so that the cycle stays symmetric), and its residual is their product (equal bit for bit
+    to scipy's); the coarse levels keep pyamg's Gauss-Seidel."""
 
     def __init__(self, a: sp.csr_matrix, smoother: str = "gauss-seidel"):
         if smoother not in SMOOTHERS:
@@ -75,14 +75,14 @@ class VCycle:
         finally:
             np.random.set_state(saved)
         self.levels = self.hierarchy.levels
-        self.fine = fk.CsrMatrix(self.levels[0].A)
-        self.l1_inverse = fk.csr_l1_inverse(self.fine) if smoother == "l1-jacobi" else None
+        self.fine = fk.CsrMatrix(self.levels[0].A) if smoother == "l1-jacobi" else None
+        self.l1_inverse = fk.csr_l1_inverse(self.fine) if self.fine is not None else None
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
         return self._cycle(0, np.ravel(b))
 
     def _smooth(self, depth: int, level, x: np.ndarray, b: np.ndarray, smoother) -> np.ndarray:
-        if depth == 0 and self.l1_inverse is not None:
+        if depth == 0 and self.fine is not None:
             return fk.l1_jacobi(self.fine, self.l1_inverse, b, x, L1_JACOBI_SWEEPS)
         smoother(level.A, x, b)
         return x
@@ -92,7 +92,7 @@ class VCycle:
         if depth == len(self.levels) - 1:
             return self.hierarchy.coarse_solver(level.A, b)
         x = self._smooth(depth, level, np.zeros_like(b), b, level.presmoother)
-        product = fk.csr_matvec(self.fine, x) if depth == 0 else level.A @ x
+        product = fk.csr_matvec(self.fine, x) if depth == 0 and self.fine is not None else level.A @ x
         x += level.P @ self._cycle(depth + 1, level.R @ (b - product))
         return self._smooth(depth, level, x, b, level.postsmoother)
 
@@ -235,7 +235,8 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
 
     ``reuse`` = (cache, rows): with ``amg``, the hierarchy of the cache preconditions the system,
     whose unknowns are the particles ``rows`` of the cache's particle set (and its smoother is the
-    cache's). The CG's products with the matrix are the threaded ones of mps_sparse."""
+    cache's). The CG's products with the matrix are scipy's: the threaded product of mps_sparse
+    was slower at 2 threads than at 1 on the PPE's sizes here (issue 15's closing note)."""
     if solver not in SOLVERS:
         raise ValueError(f"ppe_solver = {solver!r}; choose one of {', '.join(SOLVERS)}")
     size = laplacian.shape[0]
@@ -272,9 +273,7 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
         def count(_):
             counter["iterations"] += 1
 
-        threaded = fk.CsrMatrix(a)
-        product = spla.LinearOperator(a.shape, matvec=lambda v: fk.csr_matvec(threaded, np.ravel(v)), dtype=np.float64)
-        x, status = spla.cg(product, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
+        x, status = spla.cg(a, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
                             callback=count)
         iterations = counter["iterations"]
         if reuse is not None and solver == "amg":
