@@ -36,9 +36,11 @@ contains
     integer(i8), intent(out) :: info
     integer(i8) :: i, k
     real(dp) :: acc
-    y = 0.0_dp
     call check_csr(nrow, ncol, nnz, row_ptr, info)
-    if (info /= info_ok) return
+    if (info /= info_ok) then
+      y = 0.0_dp
+      return
+    end if
     !$omp parallel do schedule(static) private(k, acc)
     do i = 1_i8, nrow
       acc = 0.0_dp

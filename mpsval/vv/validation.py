@@ -592,7 +592,7 @@ FT_C_S = 1500.0
 #: still-water depth at the wall (the seed), which on the built-in flume's flat bed is also the
 #: still-water level above the bed (mpsval/cases/flip-through-hattori)
 FT_DEPTH = 0.125
-FT_SWL = 0.125
+FT_SWL = FT_DEPTH
 #: the wall gauges, bottom to top, 0.02 m apart; P3 at the still-water level
 FT_GAUGES = ("P1", "P2", "P3", "P4", "P5", "P6")
 FT_P3 = "P3"
