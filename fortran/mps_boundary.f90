@@ -1,8 +1,8 @@
 !> Free-surface detection and the roles of particles in the PPE.
 module mps_boundary
-  use mps_kinds, only: dp, i8, info_ok, info_coincident
+  use mps_kinds, only: dp, i8, max_dim, info_ok, info_coincident
   use mps_ppe, only: role_unknown, role_dirichlet, role_excluded
-  use mps_operators, only: pair_in_support
+  use mps_operators, only: pair_in_support, pair_vector
   use mps_weight, only: weight, pair_weight_function, kernel_pair_weight
   implicit none
   private
@@ -58,7 +58,7 @@ contains
     real(dp), intent(out) :: du(dim, n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, normal(dim), approach, share
+    real(dp) :: rij(max_dim), r, normal(dim), approach, share
 
     info = info_ok
     !$omp parallel do schedule(static) private(k, j, rij, r, normal, approach, share) reduction(max:info)
@@ -67,14 +67,13 @@ contains
       if (particle_kind(i) /= kind_fluid) cycle
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
         j = indices(k) + 1_i8
-        rij = pos(:, j) - pos(:, i)
-        r = sqrt(sum(rij * rij))
+        call pair_vector(dim, n, pos, i, j, rij, r)
         if (r >= distance) cycle
         if (r == 0.0_dp) then
           info = info_coincident
           cycle
         end if
-        normal = rij / r
+        normal = rij(:dim) / r
         approach = sum((u(:, i) - u(:, j)) * normal)
         if (approach <= 0.0_dp) cycle
         share = 0.5_dp
@@ -118,7 +117,7 @@ contains
     real(dp), intent(out) :: term(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc
+    real(dp) :: rij(max_dim), r, acc
     logical :: inside
 
     info = info_ok
@@ -130,7 +129,7 @@ contains
           j = indices(k) + 1_i8
           if (particle_kind(j) == kind_fluid) cycle
           call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
-          if (inside) acc = acc + pair_weight(r, re) * rho * sum(gravity(:, j) * rij)
+          if (inside) acc = acc + pair_weight(r, re) * rho * sum(gravity(:, j) * rij(:dim))
         end do
       end if
       term(i) = coefficient * acc
@@ -149,7 +148,7 @@ contains
     real(dp), intent(out) :: p_out(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, w, total, acc
+    real(dp) :: rij(max_dim), r, w, total, acc
     logical :: inside
 
     info = info_ok
@@ -168,7 +167,7 @@ contains
         if (.not. inside) cycle
         w = weight(r, re)
         total = total + w
-        acc = acc + w * (p(j) - rho * sum(gravity(:, i) * rij))
+        acc = acc + w * (p(j) - rho * sum(gravity(:, i) * rij(:dim)))
       end do
       p_out(i) = 0.0_dp
       if (total > 0.0_dp) p_out(i) = acc / total

@@ -14,7 +14,7 @@
 !> p_s and p-hat_j = p-hat_s. The atmosphere also lowers the minimum p-hat_k of every particle k
 !> whose support reaches it to min(p-hat_k, p_s).
 module mps_free_surface_stabilisation
-  use mps_kinds, only: dp, i8, info_ok
+  use mps_kinds, only: dp, i8, max_dim, info_ok
   use mps_weight, only: weight
   use mps_operators, only: pair_in_support, minimum_neighbour_pressure
   use mps_ppe, only: role_unknown, role_dirichlet
@@ -36,7 +36,7 @@ contains
     integer(i8), intent(out) :: receives(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r
+    real(dp) :: rij(max_dim), r
     logical :: inside
 
     info = info_ok
@@ -83,7 +83,7 @@ contains
     integer(i8), intent(out) :: info
     real(dp), allocatable :: p_hat(:)
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, e(dim), deficit(dim), lowered(dim), void_factor
+    real(dp) :: rij(max_dim), r, e(dim), deficit(dim), lowered(dim), void_factor
     logical :: inside
 
     allocate(p_hat(n))
@@ -102,7 +102,7 @@ contains
         j = indices(k) + 1_i8
         call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
         if (.not. inside) cycle
-        e = weight(r, re) / (r * r) * rij
+        e = weight(r, re) / (r * r) * rij(:dim)
         deficit = deficit + e
         if (receives(j) /= 0_i8) lowered = lowered + max(p_hat(j) - p_s, 0.0_dp) * e
       end do

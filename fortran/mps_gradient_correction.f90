@@ -16,7 +16,7 @@
 !> from the cyclic Jacobi method (Golub & Van Loan, Matrix Computations, Sec. 8.5), which serves
 !> any dim and gives the eigenvectors for the inverse as well.
 module mps_gradient_correction
-  use mps_kinds, only: dp, i8, info_ok
+  use mps_kinds, only: dp, i8, max_dim, info_ok
   use mps_weight, only: weight
   use mps_operators, only: pair_in_support
   implicit none
@@ -90,7 +90,7 @@ contains
     real(dp), intent(out) :: c(dim, dim, n)
     integer(i8), intent(out) :: inverted(n), info
     integer(i8) :: i, k, j, a, b
-    real(dp) :: rij(dim), r, pair_weight, moment(dim, dim), values(dim), vectors(dim, dim)
+    real(dp) :: rij(max_dim), r, pair_weight, moment(dim, dim), values(dim), vectors(dim, dim)
     logical :: inside
 
     info = info_ok
@@ -104,7 +104,7 @@ contains
         if (.not. inside) cycle
         pair_weight = weight(r, re) / (r * r)
         do b = 1_i8, dim
-          moment(:, b) = moment(:, b) + pair_weight * rij * rij(b)
+          moment(:, b) = moment(:, b) + pair_weight * rij(:dim) * rij(b)
         end do
       end do
       call symmetric_eigen(dim, moment, values, vectors)

@@ -8,6 +8,10 @@ module mps_kinds
 
   integer, parameter, public :: dp = c_double
   integer, parameter, public :: i8 = c_int64_t
+  !> the largest dimension: pair vectors are fixed-size arrays of this length, zero beyond dim, so
+  !> that gfortran keeps them in registers (dim-sized automatic arrays made the pair loops about
+  !> 1.8 times slower, issue 15's closing note)
+  integer(i8), parameter, public :: max_dim = 3_i8
 
   !> info codes returned by every kernel (0 = success); mps_api's api_constants exports them and
   !> tests/test_kernel_constants.py checks their mirrors in mpsval/kernels/constants.py

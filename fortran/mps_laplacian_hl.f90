@@ -15,7 +15,7 @@
 !> In the continuum sum 1/r -> D n0/re, so the published C exceeds the consistent one by
 !> (5 - D)/2: 1.5 in 2-D, 1 in 3-D, and the finite lattice adds its own factor.
 module mps_laplacian_hl
-  use mps_kinds, only: dp, i8, info_ok, info_bad_dim
+  use mps_kinds, only: dp, i8, max_dim, info_ok, info_bad_dim
   use mps_operators, only: pair_in_support
   implicit none
   private
@@ -68,7 +68,7 @@ contains
     real(dp), intent(out) :: lap(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc
+    real(dp) :: rij(max_dim), r, acc
     logical :: inside
 
     info = info_ok

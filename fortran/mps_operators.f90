@@ -21,7 +21,7 @@
 !> Merging families further (the number density into the Laplacian loop with m = 0, the rate
 !> into the strain loop behind a branch) was measured 5-10 % slower on those kernels.
 module mps_operators
-  use mps_kinds, only: dp, i8, info_ok, info_coincident
+  use mps_kinds, only: dp, i8, max_dim, info_ok, info_coincident
   use mps_weight, only: weight
   implicit none
   private
@@ -29,23 +29,39 @@ module mps_operators
   public :: number_density, gradient_standard, gradient_cmps, gradient_cmps_corrected, gradient_difference, &
             laplacian_scalar, laplacian_vector, viscous_sbv, viscous_sbv_normalised, &
             number_density_rate, number_density_rate_normalised, neighbour_count, concentration_gradient, &
-            pair_in_support
+            pair_in_support, pair_vector
   ! the p-hat pass of Eqs. 4-5 and 14, shared with the space-potential term (mps_free_surface_stabilisation)
   public :: minimum_neighbour_pressure, direction_sum
 
 contains
 
-  !> The pair skeleton of every operator loop: r_ij = r_j - r_i, r = |r_ij|, and whether j lies
-  !> in the support 0 < r < re of the kernel of Eq. 9. A coincident pair (r = 0 < re) is left
-  !> out and raises info to info_coincident.
+  !> r_ij = r_j - r_i (its components beyond dim zero) and r = |r_ij|, summed in component order;
+  !> dim is 2 or 3 (the Python wrappers check it).
+  pure subroutine pair_vector(dim, n, pos, i, j, rij, r)
+    integer(i8), intent(in) :: dim, n, i, j
+    real(dp), intent(in) :: pos(dim, n)
+    real(dp), intent(out) :: rij(max_dim), r
+    rij(1) = pos(1, j) - pos(1, i)
+    rij(2) = pos(2, j) - pos(2, i)
+    if (dim == 2_i8) then
+      rij(3) = 0.0_dp
+      r = sqrt(rij(1) * rij(1) + rij(2) * rij(2))
+    else
+      rij(3) = pos(3, j) - pos(3, i)
+      r = sqrt(rij(1) * rij(1) + rij(2) * rij(2) + rij(3) * rij(3))
+    end if
+  end subroutine pair_vector
+
+  !> The pair skeleton of every operator loop: r_ij and r (pair_vector), and whether j lies in
+  !> the support 0 < r < re of the kernel of Eq. 9. A coincident pair (r = 0 < re) is left out
+  !> and raises info to info_coincident.
   pure subroutine pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
     integer(i8), intent(in) :: dim, n, i, j
     real(dp), intent(in) :: pos(dim, n), re
-    real(dp), intent(out) :: rij(dim), r
+    real(dp), intent(out) :: rij(max_dim), r
     logical, intent(out) :: inside
     integer(i8), intent(inout) :: info
-    rij = pos(:, j) - pos(:, i)
-    r = sqrt(sum(rij * rij))
+    call pair_vector(dim, n, pos, i, j, rij, r)
     inside = .false.
     if (r >= re) return
     if (r == 0.0_dp) then
@@ -65,7 +81,7 @@ contains
     real(dp), intent(out) :: nd(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc
+    real(dp) :: rij(max_dim), r, acc
     logical :: inside
 
     info = info_ok
@@ -90,23 +106,27 @@ contains
     integer(i8), intent(in) :: offsets(0:n), indices(nnz)
     real(dp), intent(out) :: total(m, n)
     integer(i8), intent(out) :: info
-    integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc(m)
+    integer(i8) :: i, k, j, first, last
+    real(dp) :: rij(max_dim), r, acc(max_dim)
     logical :: inside
 
     info = info_ok
-    !$omp parallel do schedule(static) private(k, j, rij, r, acc, inside) reduction(max:info)
-    do i = 1_i8, n
-      acc = 0.0_dp
-      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
-        j = indices(k) + 1_i8
-        call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
-        if (.not. inside) cycle
-        acc = acc + (u(:, j) - u(:, i)) * weight(r, re)
+    ! max_dim components at a time, so that the accumulator is a fixed-size array (see mps_kinds)
+    do first = 1_i8, m, max_dim
+      last = min(m, first + max_dim - 1_i8)
+      !$omp parallel do schedule(static) private(k, j, rij, r, acc, inside) reduction(max:info)
+      do i = 1_i8, n
+        acc = 0.0_dp
+        do k = offsets(i - 1_i8) + 1_i8, offsets(i)
+          j = indices(k) + 1_i8
+          call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
+          if (.not. inside) cycle
+          acc(:last - first + 1_i8) = acc(:last - first + 1_i8) + (u(first:last, j) - u(first:last, i)) * weight(r, re)
+        end do
+        total(first:last, i) = acc(:last - first + 1_i8)
       end do
-      total(:, i) = acc
+      !$omp end parallel do
     end do
-    !$omp end parallel do
   end subroutine laplacian_pair_sum
 
   !> Laplacian of a scalar <lap phi>_i = 2 Ds / (n0 lambda) sum_j (phi_j - phi_i) w(r_ij) (Eq. 6).
@@ -141,7 +161,7 @@ contains
     real(dp), intent(out) :: p_hat(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, lowest
+    real(dp) :: rij(max_dim), r, lowest
     logical :: inside
 
     info = info_ok
@@ -170,7 +190,7 @@ contains
     integer(i8), intent(out) :: info
     real(dp), allocatable :: p_hat(:)
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc(dim), dp_ij
+    real(dp) :: rij(max_dim), r, acc(max_dim), dp_ij
     logical :: inside
 
     allocate(p_hat(n))
@@ -185,7 +205,7 @@ contains
         dp_ij = (p(j) + s * p(i)) - h * (p_hat(i) + s * p_hat(j))
         acc = acc + dp_ij / (r * r) * rij * weight(r, re)
       end do
-      grad(:, i) = real(dim, dp) / n0 * acc
+      grad(:, i) = real(dim, dp) / n0 * acc(:dim)
     end do
     !$omp end parallel do
   end subroutine pressure_pair_sum
@@ -253,7 +273,7 @@ contains
     real(dp), intent(out) :: total(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc
+    real(dp) :: rij(max_dim), r, acc
     logical :: inside
 
     info = info_ok
@@ -264,7 +284,7 @@ contains
         j = indices(k) + 1_i8
         call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
         if (.not. inside) cycle
-        acc = acc - re / (r * r * r) * sum(rij * (u(:, j) - u(:, i)))
+        acc = acc - re / (r * r * r) * sum(rij(:dim) * (u(:, j) - u(:, i)))
       end do
       total(i) = acc
     end do
@@ -281,7 +301,7 @@ contains
     real(dp), intent(out) :: total(dim, n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j, a, b
-    real(dp) :: rij(dim), r, du(dim), grad_w(dim), strain(dim, dim), acc(dim)
+    real(dp) :: rij(max_dim), r, du(dim), grad_w(dim), strain(dim, dim), acc(dim)
     logical :: inside
 
     info = info_ok
@@ -299,7 +319,7 @@ contains
             strain(a, b) = 0.5_dp * (du(a) / r * rij(b) / r + du(b) / r * rij(a) / r)
           end do
         end do
-        grad_w = c * rij / (r * r * r)
+        grad_w = c * rij(:dim) / (r * r * r)
         acc = acc + matmul(strain, grad_w)
       end do
       total(:, i) = acc
@@ -378,7 +398,7 @@ contains
     integer(i8), intent(out) :: count(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j, acc
-    real(dp) :: rij(dim), r
+    real(dp) :: rij(max_dim), r
     logical :: inside
 
     info = info_ok
@@ -420,7 +440,7 @@ contains
     real(dp), intent(out) :: total(dim, n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, acc(dim), scale
+    real(dp) :: rij(max_dim), r, acc(max_dim), scale
     logical :: inside
 
     info = info_ok
@@ -435,7 +455,7 @@ contains
         if (power == 2_i8) scale = scale / r
         acc = acc + scale * rij
       end do
-      total(:, i) = factor * acc
+      total(:, i) = factor * acc(:dim)
     end do
     !$omp end parallel do
   end subroutine direction_sum

@@ -4,8 +4,8 @@
 !> (free surface), eliminated into the right-hand side; role_excluded (2) not in the PPE
 !> (dummy wall particles, which only complete the number density).
 module mps_ppe
-  use mps_kinds, only: dp, i8, info_ok, info_coincident, info_bad_role, info_bad_csr, info_unsorted_rows
-  use mps_operators, only: number_density_rate
+  use mps_kinds, only: dp, i8, max_dim, info_ok, info_coincident, info_bad_role, info_bad_csr, info_unsorted_rows
+  use mps_operators, only: number_density_rate, pair_vector
   use mps_neighbours, only: running_sum
   use mps_weight, only: pair_weight_function, kernel_pair_weight
   implicit none
@@ -67,7 +67,7 @@ contains
     integer(i8), intent(out) :: info
     integer(i8), allocatable :: row_of(:)
     integer(i8) :: i, k, j, counted, row, row_info
-    real(dp) :: rij(dim), r
+    real(dp) :: rij(max_dim), r
 
     row_ptr = 0_i8
     allocate(row_of(n))
@@ -86,8 +86,7 @@ contains
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
         j = indices(k) + 1_i8
         if (role(j) == role_excluded) cycle
-        rij = pos(:, j) - pos(:, i)
-        r = sqrt(sum(rij * rij))
+        call pair_vector(dim, n, pos, i, j, rij, r)
         if (r >= re) cycle
         if (r == 0.0_dp) then
           row_info = max(row_info, info_coincident)
@@ -138,7 +137,7 @@ contains
     integer(i8), intent(out) :: info
     integer(i8), allocatable :: row_of(:)
     integer(i8) :: i, k, j, counted, row, slot, diag_slot
-    real(dp) :: rij(dim), r, w, scale, diag, bc
+    real(dp) :: rij(max_dim), r, w, scale, diag, bc
     integer(i8) :: row_info
 
     cols = 0_i8
@@ -166,8 +165,7 @@ contains
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
         j = indices(k) + 1_i8
         if (role(j) == role_excluded) cycle
-        rij = pos(:, j) - pos(:, i)
-        r = sqrt(sum(rij * rij))
+        call pair_vector(dim, n, pos, i, j, rij, r)
         if (r >= re) cycle
         if (r == 0.0_dp) then
           row_info = max(row_info, info_coincident)

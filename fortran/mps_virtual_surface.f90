@@ -38,7 +38,7 @@
 !> - Gradient. The virtual particles at p = 0 enter the pressure gradient through the space-potential
 !>   term of mps_free_surface_stabilisation with p_s = 0.
 module mps_virtual_surface
-  use mps_kinds, only: dp, i8, info_ok, info_bad_radius
+  use mps_kinds, only: dp, i8, max_dim, info_ok, info_bad_radius
   use mps_weight, only: weight, pair_weight_function, lattice_points
   use mps_operators, only: pair_in_support
   implicit none
@@ -61,7 +61,7 @@ contains
     real(dp), intent(out) :: void(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
-    real(dp) :: rij(dim), r, present
+    real(dp) :: rij(max_dim), r, present
     logical :: inside
 
     info = info_ok

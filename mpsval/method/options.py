@@ -34,6 +34,10 @@ CHOICES: dict[str, tuple[str, ...]] = {
     # hs-normalised: hs-corrected with Dn/Dt scaled so that it equals -n0 div u on the lattice
     # (Eq. 25 overestimates it by (re/dim) sum 1/r / n0 = 1.42 at re = 2.1 l0 in 2-D).
     "ppe_source": ("density", "hs", "hs-corrected", "hs-normalised"),
+    # the speed of the Courant limit. free-fall: the larger of the fastest particle and sqrt(2 |g| H)
+    # from the first step. flow: the fastest particle alone, with a start-up rule: the first step is
+    # free-fall's and each later dt is at most DT_GROWTH times the one before (issue 15)
+    "time_step_speed": ("free-fall", "flow"),
     # the PPE Laplacian (matrix and Neumann wall term; the viscous term stays Eq. 6): standard:
     # Eq. 6. hl: the higher-order Laplacian of Khayyer & Gotoh (2010) as published, pair weights
     # (5 - D) re/(n0 r^3). hl-normalised: the same pair weights re/r^3 with the constant
@@ -107,6 +111,9 @@ def ppe_source_sign(ppe_source: str) -> float:
 # tank: a particle leaves it within 0.85 s at weight 0.05, none at 0.2).
 #: the preset issue 12 adds, named for what it contains
 NEW_PRESET = "cmps-hs-hl-wc-asym-vp-shift"
+#: time_step_speed = flow: the most a step may lengthen dt, so that the flow's own limits take over
+#: gradually from the free-fall step the run starts with
+DT_GROWTH = 1.05
 PRESETS: dict[str, dict[str, object]] = {
     "mps": {"gradient": "standard", "viscosity": "laplacian", "ppe_source": "density"},
     "cmps": {"gradient": "cmps-corrected", "viscosity": "laplacian", "ppe_source": "density"},
@@ -138,6 +145,9 @@ class MethodOptions:
       paper gives none); H is the initial fluid height, so that a flow released from rest does
       not start with a step too long for the speed it soon reaches.
     - dt_max = 1e-3 s: an upper bound while the fluid is at rest.
+    - time_step_speed = "free-fall" (see CHOICES); acceleration_number = 0 (off): with C_a > 0, also
+      dt <= C_a sqrt(l0 / max|a|) over the fluid accelerations of the step before (the force
+      criterion of SPH codes, Monaghan 1992). Which combination is kept: benchmarks/time_step.py.
     - viscous_number = 0.125: dt <= viscous_number * l0^2 / nu, the explicit-diffusion limit of
       the prediction step (Eq. 20) in 2-D with margin.
     - ppe_solver = "amg" (CG preconditioned by one smoothed-aggregation V-cycle whose hierarchy is
@@ -351,6 +361,8 @@ class MethodOptions:
     beta: float = 0.97
     courant: float = 0.2
     dt_max: float = 1.0e-3
+    time_step_speed: str = "free-fall"
+    acceleration_number: float = 0.0
     viscous_number: float = 0.125
     ppe_solver: str = "amg"
     ppe_smoother: str = "gauss-seidel"
@@ -383,7 +395,8 @@ class MethodOptions:
                 raise OptionError(f"{name} = {value!r} is not allowed; choose one of {', '.join(allowed)}")
         ranges = {
             "re_n_over_l0": (1.0, 6.0), "re_lap_over_l0": (1.0, 6.0), "beta": (0.5, 1.0),
-            "courant": (1e-4, 1.0), "dt_max": (1e-9, 1.0), "viscous_number": (1e-4, 0.25),
+            "courant": (1e-4, 1.0), "dt_max": (1e-9, 1.0), "acceleration_number": (0.0, 1.0),
+            "viscous_number": (1e-4, 0.25),
             "ppe_tolerance": (1e-15, 1e-2), "collision_distance_over_l0": (0.0, 1.0),
             "restitution": (0.0, 1.0), "neighbour_skin_over_l0": (0.0, 2.0),
             "density_relaxation": (0.01, 1.0), "density_error_weight": (0.0, 1.0),

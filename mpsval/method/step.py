@@ -45,7 +45,7 @@ from mpsval.kernels.constants import KIND_FLUID, ROLE_DIRICHLET, ROLE_EXCLUDED, 
 from mpsval.method import ppe
 from mpsval.method.moving_walls import MovingWalls
 from mpsval.method.neighbours import NeighbourCache
-from mpsval.method.options import MethodOptions, OptionError, method_options, ppe_source_sign
+from mpsval.method.options import DT_GROWTH, MethodOptions, OptionError, method_options, ppe_source_sign
 from mpsval.method.probes import ProbeSet
 
 #: kernel of each value of the gradient option
@@ -96,6 +96,8 @@ class Simulation:
         # time = origin_time + (step - origin_step) * dt while dt stays the same, so that a run at
         # fixed dt has times that are exact multiples of it instead of accumulated sums
         self.clock_origin = (0.0, 0, 0.0)
+        #: max |u_new - u_old| / dt over the active fluid of the last step (0 before the first)
+        self.max_acceleration = 0.0
         self.inactive = np.zeros(self.particles.n_fluid, dtype=bool)
         self.frozen_pos = np.zeros((self.particles.n_fluid, self.particles.dim))
         self.n_fluid = self.particles.n_fluid
@@ -139,14 +141,22 @@ class Simulation:
 
     # --- time step -------------------------------------------------------------------------
     def time_step_limits(self) -> dict[str, float]:
-        """Each limit on dt: the Courant condition (on the larger of the fastest particle, moving
-        walls included, and the free-fall speed), the viscous limit and dt_max."""
+        """Each limit on dt: the Courant condition on the fastest particle, moving walls included,
+        (with time_step_speed = free-fall on at least the free-fall speed; with flow so from the first
+        step only, and then dt at most DT_GROWTH times the last), the acceleration limit of
+        acceleration_number on the last step's fastest-accelerating fluid particle, the viscous limit
+        and dt_max."""
         o = self.options
         speed = np.sqrt((self.particles.vel**2).sum(axis=1)).max(initial=0.0)
-        speed = max(speed, self.free_fall_speed)
         limits = {"dt_max": o.dt_max}
+        if o.time_step_speed == "free-fall" or self.step_index == 0:
+            speed = max(speed, self.free_fall_speed)
+        else:
+            limits["growth"] = DT_GROWTH * self.clock_origin[2]
         if speed > 0.0:
             limits["courant"] = o.courant * self.dx / speed
+        if o.acceleration_number > 0.0 and self.max_acceleration > 0.0:
+            limits["acceleration"] = o.acceleration_number * np.sqrt(self.dx / self.max_acceleration)
         if self.case.nu > 0.0:
             limits["viscous"] = o.viscous_number * self.dx**2 / self.case.nu
         return limits
@@ -412,6 +422,8 @@ class Simulation:
             self.shift(pos_new, vel_new, role == ROLE_DIRICHLET, dt)
         t0 = lap("operators", t0)
 
+        change = vel_new[:nf][~self.inactive] - part.vel[:nf][~self.inactive]
+        self.max_acceleration = float(np.sqrt((change**2).sum(axis=1)).max(initial=0.0)) / dt
         part.pos, part.vel, part.p = pos_new, vel_new, p
         self.number_density = nd
         self.free_surface = role == ROLE_DIRICHLET
@@ -476,7 +488,8 @@ class Simulation:
         arrays = {"pos": part.pos, "vel": part.vel, "p": part.p, "number_density": self.number_density,
                   "free_surface": self.free_surface, "inactive": self.inactive, "frozen_pos": self.frozen_pos}
         state = {name: np.array(value, copy=True) for name, value in arrays.items()}
-        state["clock"] = np.array([self.time, float(self.step_index), *self.clock_origin], dtype=np.float64)
+        state["clock"] = np.array([self.time, float(self.step_index), *self.clock_origin, self.max_acceleration],
+                                  dtype=np.float64)
         state.update(self.hierarchy.state())
         return state
 
@@ -489,7 +502,9 @@ class Simulation:
         self.free_surface = np.array(state["free_surface"], dtype=bool)
         self.inactive = np.array(state["inactive"], dtype=bool)
         self.frozen_pos = np.array(state["frozen_pos"], dtype=np.float64)
-        time, step, origin_time, origin_step, origin_dt = (float(v) for v in state["clock"])
+        # a checkpoint written before issue 15 holds no acceleration: its runs never used one
+        time, step, origin_time, origin_step, origin_dt, self.max_acceleration = (
+            float(v) for v in np.append(state["clock"], 0.0)[:6])
         self.time, self.step_index = time, int(step)
         self.clock_origin = (origin_time, int(origin_step), origin_dt)
         self.cache = self.cache.fresh()

@@ -1,0 +1,66 @@
+"""The time-step rules of issue 15: the flow rule's start-up and growth limit, the acceleration
+limit, and a restart that keeps both (options time_step_speed and acceleration_number)."""
+
+import numpy as np
+import pytest
+
+from mpsval.cases.builtin import builtin_case
+from mpsval.method.options import DT_GROWTH, method_options
+from mpsval.method.step import Simulation
+
+
+def steps_of(case_name, overrides, dx, count):
+    sim = Simulation(builtin_case(case_name), method_options("cmps", overrides), dx)
+    return sim, [sim.step().dt for _ in range(count)]
+
+
+def test_flow_rule_starts_with_the_free_fall_step_then_grows_by_at_most_dt_growth_to_dt_max():
+    # the bugs this catches: a flow rule that starts at dt_max (the dam breaks blew up so), a
+    # growth limit that is missing or compounds wrongly, a free-fall rule that stopped holding dt
+    # dt_max 0.004 s: room for 14 steps of growth from the first step at this dx
+    dx, dt_max = 0.02, 0.004
+    _, free_fall = steps_of("hydrostatic", {"dt_max": dt_max}, dx, 40)
+    sim, flow = steps_of("hydrostatic", {"time_step_speed": "flow", "dt_max": dt_max}, dx, 40)
+    first = 0.2 * dx / sim.free_fall_speed
+    assert free_fall[0] == flow[0] == pytest.approx(first, rel=1e-12)
+    # still water: the free-fall rule keeps its step (the fluid never reaches that speed) ...
+    assert max(free_fall) == pytest.approx(first, rel=1e-12)
+    # ... the flow rule grows it by exactly DT_GROWTH per step until dt_max holds it
+    expected = np.minimum(first * DT_GROWTH ** np.arange(40), dt_max)
+    np.testing.assert_allclose(flow, expected, rtol=1e-12)
+    assert flow[-1] == dt_max
+
+
+def test_acceleration_limit_is_ca_sqrt_l0_over_the_largest_fluid_acceleration_of_the_last_step():
+    # the bug this catches: the limit taken from the wrong step, over the velocity rather than its
+    # change, or without the square root
+    dx, ca = 0.02, 0.25
+    sim = Simulation(builtin_case("dam-break-lobovsky"), method_options("cmps", {"acceleration_number": ca}), dx)
+    assert "acceleration" not in sim.time_step_limits()  # no step yet: no acceleration known
+    for _ in range(3):
+        sim.step()
+    before = sim.particles.vel[: sim.n_fluid].copy()
+    dt = sim.step().dt
+    change = sim.particles.vel[: sim.n_fluid] - before
+    largest = np.sqrt((change**2).sum(axis=1)).max() / dt
+    assert sim.time_step_limits()["acceleration"] == pytest.approx(ca * np.sqrt(dx / largest), rel=1e-12)
+
+
+def test_a_restart_keeps_the_acceleration_limit_bitwise():
+    # the bug this catches: a checkpoint without the last step's acceleration, so that the first
+    # step after a restart runs without the limit (here the binding one) and the run changes
+    case = builtin_case("dam-break-lobovsky")
+    options = method_options("cmps", {"time_step_speed": "flow", "acceleration_number": 0.02})
+    first = Simulation(case, options, 0.02)
+    for _ in range(6):
+        first.step()
+    saved = first.state()
+    limits = first.time_step_limits()
+    assert min(limits, key=limits.get) == "acceleration"
+    second = Simulation(case, options, 0.02)
+    second.restore(saved)
+    for _ in range(6):
+        first.step()
+        second.step()
+    for name in ("pos", "vel", "p"):
+        np.testing.assert_array_equal(getattr(second.particles, name), getattr(first.particles, name))
