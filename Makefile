@@ -3,11 +3,15 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
-# PySPH, the peer code of `make bench-peer`, lives in a venv of its own: its numpy/Cython pins are its own
+# PySPH and SPlisHSPlasH, the peer codes of `make bench-peer`, live in a venv of their own: their
+# numpy/Cython pins are their own
 PEER_VENV := .venv-peer
 PEER_BIN := $(CURDIR)/$(PEER_VENV)/bin
 PEER_STAMP := $(PEER_VENV)/.installed-stamp
 PEER_REQUIREMENTS := benchmarks/peer-requirements.txt
+# the system libraries that the SPlisHSPlasH wheel links without bundling them, and their Debian packages
+PEER_SYSTEM_LIBRARIES := libGL.so.1 libX11.so.6 libXext.so.6
+PEER_DEBIAN_PACKAGES := libgl1 libx11-6 libxext6
 export PATH := $(BIN):$(PATH)
 # spinning OpenMP threads make 2 threads slower than 1 on a busy machine
 export OMP_WAIT_POLICY ?= passive
@@ -78,14 +82,26 @@ bench: $(STAMP)
 
 # without build isolation, so that the pinned Cython/numpy/setuptools build the sdists (cyarray, compyle, pysph)
 $(PEER_STAMP): $(PEER_REQUIREMENTS)
+	@if ! $(PYTHON) -c "import ctypes, sys; [ctypes.CDLL(name) for name in sys.argv[1:]]" \
+	    $(PEER_SYSTEM_LIBRARIES) 2>/dev/null; then \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    echo "SPlisHSPlasH needs $(PEER_SYSTEM_LIBRARIES): installing $(PEER_DEBIAN_PACKAGES) with apt-get"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(PEER_DEBIAN_PACKAGES) >/dev/null; \
+	  else \
+	    echo "error: SPlisHSPlasH needs the system libraries $(PEER_SYSTEM_LIBRARIES) (Debian/Ubuntu:" \
+	         "sudo apt-get install $(PEER_DEBIAN_PACKAGES)); install them and run make again." >&2; \
+	    exit 1; \
+	  fi; \
+	fi
 	$(PYTHON) -m venv $(PEER_VENV)
-	$(PEER_BIN)/python -m pip install --quiet --upgrade pip
+	$(PEER_BIN)/python -m pip install --quiet -c $(PEER_REQUIREMENTS) --upgrade pip
 	$(PEER_BIN)/python -m pip install --quiet -c $(PEER_REQUIREMENTS) setuptools wheel Cython numpy Mako
 	$(PEER_BIN)/python -m pip install --quiet --no-build-isolation -c $(PEER_REQUIREMENTS) cyarray compyle
 	$(PEER_BIN)/python -m pip install --quiet --no-build-isolation -r $(PEER_REQUIREMENTS)
 	touch $@
 
-# mpsval against PySPH (IISPH dam break), cost per particle-step at 1 and 2 threads; about 5 minutes after the install
+# mpsval (cmps-hs and the issue-12 preset) against PySPH (IISPH) and SPlisHSPlasH (DFSPH) on a 2-D dam break:
+# cost per particle-step and per simulated second at 1 and 2 threads; about 15 minutes after the install
 bench-peer: $(STAMP) $(PEER_STAMP)
 	$(BIN)/python benchmarks/peer.py --peer-python $(PEER_BIN)/python
 

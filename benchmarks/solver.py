@@ -1,13 +1,19 @@
-"""Solver speed and memory: the 2-D Lobovsky dam break with cmps-hs.
+"""Solver speed and memory: the 2-D Lobovsky dam break with cmps-hs and the new preset.
 
 1. At dx = 5 mm (about 9.5 k particles with walls): microseconds per particle-step for each PPE
-   solver at 1 thread and the fastest at 2 threads, with the breakdown per phase (neighbour
-   search, operators, PPE assembly, PPE solve, Python), PPE iterations per step and the peak
-   memory per particle.
+   solver at 1 thread and the fastest at 2 threads (cmps-hs), and the new preset
+   (cmps-hs-hl-wc-asym-vp-shift) with that solver at 1 and 2 threads, with the breakdown per phase
+   (neighbour search, operators, PPE assembly, PPE solve, Python), PPE iterations per step, the
+   peak memory per particle, and what a user pays: wall seconds and steps per simulated second.
+   Issue 15's targets: <= 2 us per particle-step at 1 thread, a 1 -> 2 thread speed-up >= 1.7.
 2. Scaling: the same case at dx from 5 mm down to 0.4 mm (about 9.5 k to 1.15 M particles), cost
    per particle-step and PPE iterations against N for each PPE solver, 1 thread, over the same
-   early steps of the collapse at every N (the cost of a multigrid set-up is given apart).
-3. Presets: the cost per particle-step of each preset of ``--cost-presets`` against cmps at
+   early steps of the collapse at every N (the cost of a multigrid set-up is given apart). Issue
+   15's target: the cost at about 1 M at most 1.5 times that at 10 k.
+3. Orders (``--ordering-dx``, default the largest N): the scaling steps with the fluid particles
+   as built, sorted by neighbour-search cell and shuffled (reorder_fluid): whether reordering the
+   particles in space pays at large N (issue 15, item 5).
+4. Presets: the cost per particle-step of each preset of ``--cost-presets`` against cmps at
    dx = 5 mm (amg, 1 thread, the same steps), in alternating rounds; the issue-12 target is that
    the preset issue 12 adds costs at most 1.25 times cmps.
 
@@ -16,8 +22,8 @@ minus the resident size before the case is built, per particle) after a few warm
 first neighbour search and multigrid set-up are counted in the later steps as they recur).
 Ratios within this one run are what count: the machine is shared. For scale (issue text, same
 machine kind, 1 thread): three open-source C++ MPS codes ran the dx = 5 mm case at 8.6, 10.4 and
-12.2 us per particle-step. Output: tables on stdout, ``dam_break.csv``, ``scaling.csv`` and
-``bench.nc`` in ``--out``.
+12.2 us per particle-step. Output: tables on stdout, ``dam_break.csv``, ``scaling.csv``,
+``ordering.csv``, ``presets.csv`` and ``bench.nc`` in ``--out``.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
+import numpy as np
 import pandas as pd
 
 from mpsval.method.options import NEW_PRESET
@@ -52,8 +59,31 @@ def resident_bytes() -> int:
         return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, preset: str = "cmps-hs") -> dict:
-    """Runs the dam break in this process; cost in us per particle-step (wall clock)."""
+def reorder_fluid(sim, order: str, cell: float) -> None:
+    """Puts the fluid particles (rows 0..n_fluid-1: their positions, velocities, pressures and ids)
+    in ``order`` before the first step: as-built (the lattice order of the case builder, row by
+    row), cell-sorted (by the index of the square cell of side ``cell`` they fall in, row-major,
+    the order of mps_neighbours' cells) or shuffled (a fixed random permutation: the order a long
+    run drifts towards as the flow mixes its particles)."""
+    if order == "as-built":
+        return
+    part, nf = sim.particles, sim.n_fluid
+    if order == "shuffled":
+        permutation = np.random.default_rng(2026).permutation(nf)
+    elif order == "cell-sorted":
+        cells = np.floor((part.pos[:nf] - part.pos[:nf].min(axis=0)) / cell).astype(np.int64)
+        permutation = np.lexsort(cells.T)
+    else:
+        raise ValueError(f"order = {order!r}; choose one of {', '.join(ORDERS)}")
+    for name in ("pos", "vel", "p", "ids"):
+        array = getattr(part, name)
+        array[:nf] = array[:nf][permutation]
+
+
+def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, preset: str = "cmps-hs",
+        order: str = "as-built") -> dict:
+    """Runs the dam break in this process, its fluid particles in ``order`` (reorder_fluid); cost
+    in us per particle-step (wall clock)."""
     from mpsval.cases.builtin import builtin_case
     from mpsval.kernels import compiled as fk
     from mpsval.method.options import method_options
@@ -64,6 +94,7 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
     # cost is what is measured here; a particle thrown out of the domain is frozen and counted
     sim = Simulation(builtin_case("dam-break-lobovsky"), method_options(preset, {"ppe_solver": solver}), dx,
                      on_leave="deactivate")
+    reorder_fluid(sim, order, sim.cache.wide_radius + sim.cache.skin)
     n = sim.particles.n
     phases = dict.fromkeys(PHASES, 0.0)
     iterations = rebuilds = 0
@@ -89,7 +120,8 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     per = 1e6 / (max(done, 1) * n)
     simulated = sim.time - simulated_from if done else math.nan
-    return {"preset": preset, "solver": solver, "threads": threads, "dx": dx, "n": n, "steps": done, "time": sim.time,
+    return {"preset": preset, "solver": solver, "threads": threads, "dx": dx, "n": n, "order": order, "steps": done,
+            "time": sim.time,
             "us": wall * per, "wall_per_simulated_s": wall / simulated,
             "steps_per_simulated_s": done / simulated, **{name: seconds * per for name, seconds in phases.items()},
             "iterations": iterations / max(done, 1), "neighbour_rebuilds": rebuilds,
@@ -99,9 +131,11 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
             "bytes_per_particle": (peak - before) / n, "inactive": int(sim.inactive.sum()), "error": error}
 
 
-def measure(solver: str, threads: int, steps: int, dx: float, warmup: int, preset: str = "cmps-hs") -> dict:
+def measure(solver: str, threads: int, steps: int, dx: float, warmup: int, preset: str = "cmps-hs",
+            order: str = "as-built") -> dict:
     """run() in a fresh interpreter (its own peak memory)."""
-    command = [sys.executable, __file__, "--worker", solver, str(threads), str(steps), str(dx), str(warmup), preset]
+    command = [sys.executable, __file__, "--worker", solver, str(threads), str(steps), str(dx), str(warmup), preset,
+               order]
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"benchmark worker failed: {' '.join(command)}\n{done.stderr}")
@@ -113,6 +147,12 @@ def measure(solver: str, threads: int, steps: int, dx: float, warmup: int, prese
 #: least disturbed repetition kept, since one repetition at 10 k particles lasts a fraction of a
 #: second on a shared machine
 SCALING_WARMUP, SCALING_STEPS = 2, 3
+
+
+#: issue 15: the cost per particle-step at about 1 M particles at most this times that at 10 k
+SCALING_TARGET = 1.5
+#: issue 15: the 1 -> 2 thread speed-up of the dam break at dx = 5 mm at least this
+THREAD_TARGET = 1.7
 
 
 def scaling_repeats(n: int) -> int:
@@ -149,11 +189,13 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds of the preset comparison")
     parser.add_argument("--only-presets", action="store_true", help="run the preset comparison only")
     parser.add_argument("--out", type=Path, default=Path("reports/bench"))
-    parser.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
+    parser.add_argument("--ordering-dx", type=float, nargs="*", default=[SCALING_DX[-1]],
+                        help="particle spacings at which the particle orders are compared (none: skip)")
+    parser.add_argument("--worker", nargs=7, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        solver, threads, steps, dx, warmup, preset = args.worker
-        print(json.dumps(run(solver, int(threads), int(steps), float(dx), int(warmup), preset)))
+        solver, threads, steps, dx, warmup, preset, order = args.worker
+        print(json.dumps(run(solver, int(threads), int(steps), float(dx), int(warmup), preset, order)))
         return
 
     args.out.mkdir(parents=True, exist_ok=True)
@@ -164,9 +206,13 @@ def main() -> None:
     dam = [measure(solver, 1, args.steps, 0.005, args.warmup) for solver in SOLVERS]
     fastest = min(dam, key=lambda r: r["us"])
     dam.append(measure(fastest["solver"], 2, args.steps, 0.005, args.warmup))
-    print(f"dam break (Lobovsky), cmps-hs, dx = 5 mm, {dam[0]['n']} particles, {args.steps} steps after "
+    # issue 15 makes the new preset the one to make fast: its cost at 1 and 2 threads beside cmps-hs's
+    new = [measure(fastest["solver"], threads, args.steps, 0.005, args.warmup, NEW_PRESET) for threads in (1, 2)]
+    dam += new
+    print(f"dam break (Lobovsky), dx = 5 mm, {dam[0]['n']} particles, {args.steps} steps after "
           f"{args.warmup} warm-up steps, OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}; us per particle-step")
-    columns = [("PPE solver", "solver", "<10"), ("thr", "threads", "d"), ("total", "us", ".2f")]
+    columns = [("preset", "preset", "<28"), ("PPE solver", "solver", "<10"), ("thr", "threads", "d"),
+               ("total", "us", ".2f")]
     columns += [(name, name, ".2f") for name in PHASES]
     columns += [("PPE it/step", "iterations", ".1f"), ("list rebuilds", "neighbour_rebuilds", "d"),
                 ("AMG set-ups", "multigrid_setups", "d"), ("us/particle per set-up", "setup_us", ".2f"),
@@ -174,11 +220,14 @@ def main() -> None:
                 ("wall s/sim s", "wall_per_simulated_s", ".1f"), ("steps/sim s", "steps_per_simulated_s", ".0f")]
     print_table(dam, columns)
     one = fastest["us"]
-    print(f"\nfastest at 1 thread: {fastest['solver']}; 1 -> 2 threads speed-up {one / dam[-1]['us']:.2f}")
+    print(f"\nfastest at 1 thread (cmps-hs): {fastest['solver']}")
+    for label, pair in (("cmps-hs", (fastest, dam[len(SOLVERS)])), (NEW_PRESET, tuple(new))):
+        speed_up = pair[0]["us"] / pair[1]["us"]
+        print(f"{label}: 1 -> 2 threads speed-up {speed_up:.2f} (issue 15 target >= {THREAD_TARGET}: "
+              f"{'met' if speed_up >= THREAD_TARGET else 'missed'}); {pair[0]['us']:.2f} us per particle-step at 1 "
+              f"thread (target <= 2: {'met' if pair[0]['us'] <= 2.0 else 'missed'})")
     print("against the C++ MPS codes (8.6, 10.4, 12.2 us, 1 thread): "
           + ", ".join(f"{one / peer:.2f}x their cost" for peer in PEER_US))
-    print(f"target <= 2 us per particle-step on 1 thread at about 9 k particles: "
-          f"{'met' if one <= 2.0 else 'missed'} ({one:.2f} us)")
     pd.DataFrame(dam).to_csv(args.out / "dam_break.csv", index=False)
 
     scaling = []
@@ -194,6 +243,9 @@ def main() -> None:
     if scaling:
         report_scaling(scaling)
         pd.DataFrame(scaling).to_csv(args.out / "scaling.csv", index=False)
+    orderings = compare_orders(args.ordering_dx)
+    if orderings:
+        pd.DataFrame(orderings).to_csv(args.out / "ordering.csv", index=False)
     write_netcdf(args.out / "bench.nc", dam, scaling)
     print(f"\nwrote {args.out / 'dam_break.csv'}, {args.out / 'scaling.csv'}, {args.out / 'bench.nc'}")
 
@@ -223,6 +275,24 @@ def compare_presets(presets: list[str], steps: int, warmup: int, rounds: int, ou
               f"{'met' if ratio <= COST_TARGET else 'missed'})")
 
 
+ORDERS = ("as-built", "cell-sorted", "shuffled")
+
+
+def compare_orders(spacings: list[float]) -> list[dict]:
+    """Whether a spatial reordering of the particles pays (issue 15, item 5): the cost of the
+    scaling steps (amg, 1 thread) with the fluid in each of ORDERS, at each spacing."""
+    rows = []
+    for dx in spacings:
+        for order in ORDERS:
+            rows.append(measure("amg", 1, SCALING_STEPS, dx, SCALING_WARMUP, order=order))
+            print(f"  ordering: dx = {dx * 1e3:.2f} mm, {rows[-1]['n']} particles, {order}: {rows[-1]['us']:.2f} us "
+                  f"{rows[-1]['error']}", flush=True)
+        built, by_cell, mixed = (next(r for r in rows[-3:] if r["order"] == o) for o in ORDERS)
+        print(f"  ordering at {built['n']} particles: cell-sorted / as-built {by_cell['us'] / built['us']:.2f}, "
+              f"shuffled / as-built {mixed['us'] / built['us']:.2f} (us per particle-step, amg, 1 thread)")
+    return rows
+
+
 def report_scaling(scaling: list[dict]) -> None:
     print(f"\nscaling (1 thread, steps {SCALING_WARMUP + 1}-{SCALING_WARMUP + SCALING_STEPS} after the release, "
           "best of the repetitions; us per particle-step and PPE iterations per step against N):")
@@ -244,7 +314,7 @@ def report_scaling(scaling: list[dict]) -> None:
         if large["n"] >= 10 * small["n"] and not large["error"]:
             ratio = large["us"] / small["us"]
             print(f"  {solver}: cost at {large['n']} particles / cost at {small['n']}: {ratio:.2f} "
-                  f"(target <= 2: {'met' if ratio <= 2.0 else 'missed'})")
+                  f"(issue 15 target <= {SCALING_TARGET}: {'met' if ratio <= SCALING_TARGET else 'missed'})")
             if solver == "amg":
                 growth = large["iterations"] / small["iterations"]
                 bound = math.log(large["n"]) / math.log(small["n"])
@@ -266,7 +336,7 @@ def write_netcdf(path: Path, dam: list[dict], scaling: list[dict]) -> None:
         data.attrs.update(title=title, **provenance())
         return data
 
-    dataset(dam, "mpsval solver benchmark: Lobovsky dam break, cmps-hs, dx = 5 mm").to_netcdf(path, group="dam_break")
+    dataset(dam, "mpsval solver benchmark: Lobovsky dam break, dx = 5 mm").to_netcdf(path, group="dam_break")
     if scaling:
         dataset(scaling, "mpsval solver benchmark: cost against particle count").to_netcdf(path, group="scaling", mode="a")
 
