@@ -147,7 +147,10 @@ class MethodOptions:
     - dt_max = 1e-3 s: an upper bound while the fluid is at rest.
     - time_step_speed = "free-fall" (see CHOICES); acceleration_number = 0 (off): with C_a > 0, also
       dt <= C_a sqrt(l0 / max|a|) over the fluid accelerations of the step before (the force
-      criterion of SPH codes, Monaghan 1992). Which combination is kept: benchmarks/time_step.py.
+      criterion of SPH codes, Monaghan 1992). benchmarks/time_step.py measured the candidates on the
+      dam breaks against each metric's noise (reports/bench/time_step_summary.csv) and kept these
+      defaults: every longer step moved the new preset's sensor-1 step noise out of its noise band,
+      and flow without an acceleration limit let the cmps-hs pressures run away.
     - viscous_number = 0.125: dt <= viscous_number * l0^2 / nu, the explicit-diffusion limit of
       the prediction step (Eq. 20) in 2-D with margin.
     - ppe_solver = "amg" (CG preconditioned by one smoothed-aggregation V-cycle whose hierarchy is
