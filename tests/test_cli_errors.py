@@ -119,6 +119,15 @@ def test_collapsing_dt_stops_with_the_criterion_and_what_to_try(case_file, tmp_p
     assert "a smaller nu" in line and not out.exists()
 
 
+def test_a_dt_collapsed_by_the_acceleration_limit_names_it(case_file, tmp_path, capsys):
+    # the bug this catches: a limit of issue 15 without its entry in DT_REMEDIES (a KeyError, not a
+    # message); C_a = 1e-7 makes the second step's limit about 1e-10 s, over 1e7 steps to t_end
+    out = tmp_path / "run"
+    assert main(["run", str(case_file), "--out", str(out), "--option", "acceleration_number=1e-7"]) == 1
+    line = one_line(capsys)
+    assert "limited by the acceleration criterion" in line and "accelerating without bound" in line
+
+
 def test_snapshots_record_their_output_time_and_snapshot_0_its_density(finished, tmp_path):
     particles, _ = ra.open_run(finished)
     assert particles["time"].dtype == "float64"  # seconds, not dates in 1970
