@@ -96,7 +96,8 @@ class Simulation:
         # time = origin_time + (step - origin_step) * dt while dt stays the same, so that a run at
         # fixed dt has times that are exact multiples of it instead of accumulated sums
         self.clock_origin = (0.0, 0, 0.0)
-        #: max |u_new - u_old| / dt over the active fluid of the last step (0 before the first)
+        #: max |u_new - u_old| / dt over the active fluid of the last step (0 before the first, and
+        #: without an acceleration limit)
         self.max_acceleration = 0.0
         self.inactive = np.zeros(self.particles.n_fluid, dtype=bool)
         self.frozen_pos = np.zeros((self.particles.n_fluid, self.particles.dim))
@@ -422,8 +423,9 @@ class Simulation:
             self.shift(pos_new, vel_new, role == ROLE_DIRICHLET, dt)
         t0 = lap("operators", t0)
 
-        change = vel_new[:nf][~self.inactive] - part.vel[:nf][~self.inactive]
-        self.max_acceleration = float(np.sqrt((change**2).sum(axis=1)).max(initial=0.0)) / dt
+        if o.acceleration_number > 0.0:
+            change = vel_new[:nf][~self.inactive] - part.vel[:nf][~self.inactive]
+            self.max_acceleration = float(np.sqrt((change**2).sum(axis=1)).max(initial=0.0)) / dt
         part.pos, part.vel, part.p = pos_new, vel_new, p
         self.number_density = nd
         self.free_surface = role == ROLE_DIRICHLET
