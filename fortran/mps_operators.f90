@@ -106,7 +106,7 @@ contains
     integer(i8), intent(in) :: offsets(0:n), indices(nnz)
     real(dp), intent(out) :: total(m, n)
     integer(i8), intent(out) :: info
-    integer(i8) :: i, k, j, first, last
+    integer(i8) :: i, k, j, first, last, width
     real(dp) :: rij(max_dim), r, acc(max_dim)
     logical :: inside
 
@@ -114,6 +114,7 @@ contains
     ! max_dim components at a time, so that the accumulator is a fixed-size array (see mps_kinds)
     do first = 1_i8, m, max_dim
       last = min(m, first + max_dim - 1_i8)
+      width = last - first + 1_i8
       !$omp parallel do schedule(static) private(k, j, rij, r, acc, inside) reduction(max:info)
       do i = 1_i8, n
         acc = 0.0_dp
@@ -121,9 +122,9 @@ contains
           j = indices(k) + 1_i8
           call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
           if (.not. inside) cycle
-          acc(:last - first + 1_i8) = acc(:last - first + 1_i8) + (u(first:last, j) - u(first:last, i)) * weight(r, re)
+          acc(:width) = acc(:width) + (u(first:last, j) - u(first:last, i)) * weight(r, re)
         end do
-        total(first:last, i) = acc(:last - first + 1_i8)
+        total(first:last, i) = acc(:width)
       end do
       !$omp end parallel do
     end do
