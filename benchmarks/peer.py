@@ -457,12 +457,11 @@ def main(argv: list[str] | None = None) -> None:
         return
     # before mpsval is imported: it reads OMP_* when it loads
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    from mpsval.method.options import NEW_PRESET
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=1000, help="time steps for each code and thread count")
     parser.add_argument("--threads", default="1,2", help="comma-separated OpenMP thread counts")
-    parser.add_argument("--mpsval-presets", default=f"cmps-hs,{NEW_PRESET}", help="comma-separated mpsval presets")
+    parser.add_argument("--mpsval-presets", default="cmps-hs,cmps-hs-hl-wc-asym-vp-shift", help="comma-separated mpsval presets")
     parser.add_argument("--mpsval-solver", default="amg", help="mpsval PPE solver (default amg, mpsval's default)")
     parser.add_argument("--mpsval-dx", type=float, default=0.005)
     parser.add_argument("--pysph-dx", type=float, default=0.0175,

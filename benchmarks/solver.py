@@ -43,8 +43,6 @@ os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 import numpy as np
 import pandas as pd
 
-from mpsval.method.options import NEW_PRESET
-
 PHASES = ("neighbours", "operators", "ppe_assembly", "ppe_solve", "python")
 SOLVERS = ("direct", "cg", "amg")
 PEER_US = (8.6, 10.4, 12.2)
@@ -207,7 +205,7 @@ def main() -> None:
     fastest = min(dam, key=lambda r: r["us"])
     dam.append(measure(fastest["solver"], 2, args.steps, 0.005, args.warmup))
     # issue 15 makes the new preset the one to make fast: its cost at 1 and 2 threads beside cmps-hs's
-    new = [measure(fastest["solver"], threads, args.steps, 0.005, args.warmup, NEW_PRESET) for threads in (1, 2)]
+    new = [measure(fastest["solver"], threads, args.steps, 0.005, args.warmup, "cmps-hs-hl-wc-asym-vp-shift") for threads in (1, 2)]
     dam += new
     print(f"dam break (Lobovsky), dx = 5 mm, {dam[0]['n']} particles, {args.steps} steps after "
           f"{args.warmup} warm-up steps, OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}; us per particle-step")
@@ -221,7 +219,7 @@ def main() -> None:
     print_table(dam, columns)
     one = fastest["us"]
     print(f"\nfastest at 1 thread (cmps-hs): {fastest['solver']}")
-    for label, pair in (("cmps-hs", (fastest, dam[len(SOLVERS)])), (NEW_PRESET, tuple(new))):
+    for label, pair in (("cmps-hs", (fastest, dam[len(SOLVERS)])), ("cmps-hs-hl-wc-asym-vp-shift", tuple(new))):
         speed_up = pair[0]["us"] / pair[1]["us"]
         print(f"{label}: 1 -> 2 threads speed-up {speed_up:.2f} (issue 15 target >= {THREAD_TARGET}: "
               f"{'met' if speed_up >= THREAD_TARGET else 'missed'}); {pair[0]['us']:.2f} us per particle-step at 1 "
@@ -251,7 +249,7 @@ def main() -> None:
 
 
 #: the preset issue 12 added, whose cost the issue bounds by 1.25 times that of cmps
-COST_PRESET = NEW_PRESET
+COST_PRESET = "cmps-hs-hl-wc-asym-vp-shift"
 COST_TARGET = 1.25
 
 

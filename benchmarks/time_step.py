@@ -45,7 +45,6 @@ import xarray as xr
 from mpsval.cases.builtin import builtin_case
 from mpsval.io import task_archive as ta
 from mpsval.kernels import compiled as fk
-from mpsval.method.options import NEW_PRESET
 from mpsval.method.simulate import simulate
 from mpsval.method.step import SimulationError
 from mpsval.vv.reference_data import data_dir
@@ -133,7 +132,7 @@ def beyond_noise(runs: pd.DataFrame, metrics: list[str]) -> pd.DataFrame:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--presets", nargs="*", default=[NEW_PRESET, "cmps-hs"])
+    parser.add_argument("--presets", nargs="*", default=["cmps-hs-hl-wc-asym-vp-shift", "cmps-hs"])
     parser.add_argument("--dx-hk", type=float, default=0.006)
     parser.add_argument("--dx-lb", type=float, default=0.0075)
     parser.add_argument("--workers", type=int, default=2, help="runs at a time, 1 thread each")

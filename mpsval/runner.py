@@ -26,7 +26,9 @@ from mpsval.cases import Case
 from mpsval.cases.schema import case_to_toml, check_geometry, load_case
 from mpsval.io import run_archive as ra
 from mpsval.kernels import compiled as fk
-from mpsval.method.step import OutputSchedule, Simulation, SimulationError, resolve
+from mpsval.method.options import resolve
+from mpsval.method.schedule import OutputSchedule
+from mpsval.method.step import Simulation, SimulationError
 
 LOGGER = logging.getLogger("mpsval")
 

@@ -1,4 +1,4 @@
-"""Mutation check of the dynamics tests (issue 10, item 3): run by hand, not collected by pytest.
+"""Mutation check of the dynamics tests: run by hand, not collected by pytest.
 
     OMP_NUM_THREADS=1 .venv/bin/python tests/mutations.py [--only a,c] [--jobs 2]
 
@@ -9,7 +9,7 @@ solver tests there against the copy, with the compiled extension of the editable
 beside it and the editable install's import hook removed. Prints mutation -> failing tests, or
 SURVIVED; the exit code is the number of survivors (a failing unmutated baseline counts too).
 
-Mutations (a)-(f) are the ones issue 10 lists; the others check the tests that (a)-(f) do not
+Mutations (a)-(f) are the defects the dynamics tests were written against; the others check the tests that (a)-(f) do not
 reach (checkpointing, the Verlet threshold, the pressure-gradient scale).
 """
 
@@ -48,7 +48,7 @@ class Mutation:
 
 MUTATIONS = [
     Mutation("a", "delete the position correction", STEP,
-             "        pos_new[:nf] += dt * correction\n", ""),
+             "        pos[:nf] += dt * correction\n", ""),
     Mutation("b", "never rebuild the Verlet list (get always returns the first list)", NEIGHBOURS,
              "if self._lists is not None and not self._moved_too_far(pos):", "if self._lists is not None:"),
     Mutation("c", "flip the sign of the pressure gradient", STEP,
@@ -56,14 +56,15 @@ MUTATIONS = [
     Mutation("d", "drop the viscous term", STEP,
              "vel_star[:nf] += dt * (self.gravity + visc[:nf])", "vel_star[:nf] += dt * self.gravity"),
     Mutation("e", "PPE source from n (start of the step) instead of n* (predicted positions)", STEP,
-             "source = self.ppe_source(pos_star, vel_star, lists.near, nd, dt)",
-             "source = self.ppe_source(pos_star, vel_star, lists.near, fk.number_density(part.pos, lists.near, "
-             "self.re_n), dt)"),
+             "source = stages.source.source(pos, vel, lists.near, nd, dt)",
+             "source = stages.source.source(pos, vel, lists.near, fk.number_density(self.particles.pos, lists.near, "
+             "self.lattice.re_n), dt)"),
     Mutation("f", "advance positions with u instead of u* in the prediction", STEP,
              "pos_star[:nf] += dt * vel_star[:nf]", "pos_star[:nf] += dt * part.vel[:nf]"),
     Mutation("g", "state() resets the AMG hierarchy (a checkpoint changes the run)", STEP,
              "        state.update(self.hierarchy.state())\n",
-             "        state.update(self.hierarchy.state())\n        self.hierarchy = ppe.HierarchyCache(self.n_pressure)\n"),
+             "        state.update(self.hierarchy.state())\n"
+             "        self.pressure_solve.hierarchy = ppe.HierarchyCache(self.n_pressure)\n"),
     Mutation("h", "Verlet list rebuilt only after a particle moved 1.5 skins (too late)", NEIGHBOURS,
              "(0.5 * self.skin) ** 2", "(1.5 * self.skin) ** 2"),
     Mutation("i", "pressure gradient at half its value", STEP,

@@ -21,7 +21,7 @@ from mpsval.kernels import compiled as fk
 from mpsval.kernels import twins as ref
 from mpsval.kernels.constants import KIND_FLUID, KIND_WALL
 from mpsval.method.neighbours import NeighbourCache
-from mpsval.method.options import NEW_PRESET, method_options
+from mpsval.method.options import method_options
 from mpsval.method.step import Simulation
 
 # --- case file -------------------------------------------------------------------------------
@@ -354,22 +354,22 @@ def push(method):
     mass = case.rho * L0**2
     piston = part.moving_block == 0
     force = {}
-    gradient, collide = sim.pressure_gradient, sim._collide
+    gradient, collide = sim.pressure_gradient, sim.stages.collision.collide
 
     def recording_gradient(pos, p, nbrs, role):
-        i, j, rij, r = ref._pairs(pos, nbrs, sim.re_n)
+        i, j, rij, r = ref._pairs(pos, nbrs, sim.lattice.re_n)
         keep = (part.kind[i] == KIND_FLUID) & (part.kind[j] != KIND_FLUID)
-        pair = -mass / case.rho * sim.dim / sim.n0_n * ((p[i] + p[j]) * ref.weight(r, sim.re_n) / r**2 * rij[:, 0])[keep]
+        pair = -mass / case.rho * sim.dim / sim.lattice.n0_n * ((p[i] + p[j]) * ref.weight(r, sim.lattice.re_n) / r**2 * rij[:, 0])[keep]
         force["piston"] = pair[piston[j[keep]]].sum()
         force["other"] = pair[~piston[j[keep]]].sum()
         return gradient(pos, p, nbrs, role)
 
-    def recording_collide(pos, vel, nbrs, dt):
+    def recording_collide(pos, vel, kind, nbrs, dt, n_fluid):
         before = vel[:nf, 0].sum()
-        collide(pos, vel, nbrs, dt)
+        collide(pos, vel, kind, nbrs, dt, n_fluid)
         force["collision"] = mass * (vel[:nf, 0].sum() - before) / dt
 
-    sim.pressure_gradient, sim._collide = recording_gradient, recording_collide
+    sim.pressure_gradient, sim.stages.collision.collide = recording_gradient, recording_collide
     impulse = {"piston": 0.0, "other": 0.0, "collision": 0.0}
     rows = []
     while not sim.finished(DURATION):
@@ -388,24 +388,24 @@ def push(method):
 pushed = functools.cache(push)
 
 
-@pytest.mark.parametrize("method", ["cmps-hs", NEW_PRESET])
+@pytest.mark.parametrize("method", ["cmps-hs", "cmps-hs-hl-wc-asym-vp-shift"])
 def test_no_fluid_particle_gets_behind_the_piston(method):
     run = pushed(method)
     assert run["collision_model"] == (method == "cmps-hs")  # on and off
     # At rest the fluid centres lie l0/2 in front of the face and the wall particles' centres l0/2
     # behind it; a fluid centre behind the face would be nearer than l0/2 to the wall layer.
-    # Measured: the fluid stays at least 0.41 l0 (NEW_PRESET) and 0.44 l0 (cmps-hs) in front of it.
+    # Measured: the fluid stays at least 0.41 l0 (the new preset) and 0.44 l0 (cmps-hs) in front of it.
     assert run["margin"].min() > 0.0
 
 
-@pytest.mark.parametrize("method", ["cmps-hs", NEW_PRESET])
+@pytest.mark.parametrize("method", ["cmps-hs", "cmps-hs-hl-wc-asym-vp-shift"])
 def test_fluid_momentum_follows_the_piston_while_it_accelerates(method):
     run = pushed(method)
     time, momentum, mass = run["time"], run["momentum"], run["mass"]
     accelerating = time <= 0.5 * DURATION + 1e-12
     # P grows monotonically while the piston speeds up
     assert np.all(np.diff(momentum[accelerating]) >= 0.0)
-    # incompressible limit: P = M U(t); measured at most 2.8 % (cmps-hs) and 4.3 % (NEW_PRESET) of
+    # incompressible limit: P = M U(t); measured at most 2.8 % (cmps-hs) and 4.3 % (the new preset) of
     # M U_max off it at l0 = 5 mm (P runs ahead of M U by up to 4.3 % near the peak speed)
     speed = np.array([Piston(STROKE, DURATION, (1.0, 0.0)).kinematics(t)[1][0] for t in time])
     assert np.abs(momentum - mass * speed)[accelerating].max() <= 0.05 * mass * PEAK_SPEED
@@ -415,7 +415,7 @@ def test_fluid_momentum_follows_the_piston_while_it_accelerates(method):
 
 
 def test_fluid_momentum_change_is_the_impulse_of_the_solids():
-    # cmps-hs only: the virtual surface particles of NEW_PRESET push the free end too (not a pair force)
+    # cmps-hs only: the virtual surface particles of the new preset push the free end too (not a pair force)
     run = pushed("cmps-hs")
     mass, momentum = run["mass"], run["momentum"]
     # the fluid pairs of the cmps-corrected gradient and of the collision model cancel (and nu = 0):

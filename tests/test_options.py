@@ -8,8 +8,8 @@ from mpsval.method.options import (
     MethodOptions,
     OptionError,
     method_options,
-    ppe_source_sign,
 )
+from mpsval.method.stages.ppe_source import PPESource
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
@@ -52,8 +52,19 @@ def test_invalid_combination_is_refused():
 
 
 def test_every_hs_source_has_a_sign():
-    for source in CHOICES["ppe_source"]:
-        if source != "density":
-            assert ppe_source_sign(source) in (1.0, -1.0)
+    signs = {source: PPESource.variants[source].sign for source in CHOICES["ppe_source"] if source != "density"}
+    assert set(signs.values()) <= {1.0, -1.0} and set(signs) == {"hs", "hs-corrected", "hs-normalised"}
     # the printed Eq. 26 is the sign-reversed linearisation of Eq. 10
-    assert ppe_source_sign("hs") == -ppe_source_sign("hs-corrected")
+    assert signs["hs"] == -signs["hs-corrected"] == -signs["hs-normalised"]
+
+
+def test_new_preset_options_and_ranges():
+    options = method_options("cmps-hs-hl-wc-asym-vp-shift")
+    assert options.compressibility == 1e-6 and not options.collision and options.density_error_weight == 0.1
+    assert (options.free_surface, options.shifting) == ("number-density-and-asymmetry", "lind")
+    assert (options.laplacian, options.free_surface_stabilisation) == ("hl-normalised", "virtual-particles")
+    assert method_options("cmps-hs", {"compressibility": 1e-6, "free_surface": "number-density-and-asymmetry",
+                                      "shifting": "lind", "laplacian": "hl-normalised", "density_error_weight": 0.1,
+                                      "free_surface_stabilisation": "virtual-particles",
+                                      "collision": False}).preset_name() == "cmps-hs-hl-wc-asym-vp-shift"
+    assert method_options("cmps-hs", {"shifting": "lind"}).preset_name() == "cmps-hs"

@@ -85,17 +85,23 @@ def global_attributes(title: str, summary: str, extra: Mapping[str, Any] | None 
 _SOLVER_PACKAGES = ("method", "kernels", "cases")
 
 
-def solver_fingerprint() -> str:
-    """SHA-256 over the solver's source: the Python modules of mpsval.method, mpsval.kernels and
-    mpsval.cases and the Fortran sources (fortran/*.f90 of the source tree, or the compiled
-    extension when the sources are not installed). The V&V campaign reuses a run only when this,
-    the version, the case and the options are unchanged; edits to the V&V layer, the report or the
-    docs keep finished runs valid."""
+def solver_sources() -> list[tuple[str, Path]]:
+    """The files of the solver, each with the name it is hashed under: the Python modules of
+    mpsval.method, mpsval.kernels and mpsval.cases with their subpackages (named by their path in the
+    package, so that a module moved between them counts as a change), then the Fortran sources
+    (fortran/*.f90 of the source tree, or the compiled extension when the sources are not installed)."""
     package = Path(__file__).resolve().parents[1]
-    files = sorted(f for name in _SOLVER_PACKAGES for f in (package / name).glob("*.py"))
+    modules = sorted(f for name in _SOLVER_PACKAGES for f in (package / name).rglob("*.py"))
     fortran = sorted((REPOSITORY / "fortran").glob("*.f90"))
-    files += fortran or [Path(importlib.import_module("mpsval._kernels").__file__)]
+    named = [(f.relative_to(package.parent).as_posix(), f) for f in modules]
+    return named + [(f.name, f) for f in fortran or [Path(importlib.import_module("mpsval._kernels").__file__)]]
+
+
+def solver_fingerprint() -> str:
+    """SHA-256 over the solver's source (:func:`solver_sources`). The V&V campaign reuses a run only
+    when this, the version, the case and the options are unchanged; edits to the V&V layer, the
+    report or the docs keep finished runs valid."""
     digest = hashlib.sha256()
-    for path in files:
-        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    for name, path in solver_sources():
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()

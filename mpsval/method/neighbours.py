@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from mpsval.kernels import compiled as fk
+from mpsval.method.settings import Setting
 
 
 @dataclass(frozen=True)
@@ -25,6 +27,12 @@ class NeighbourCache:
     """A Verlet list: one CSR list of radius re + skin serves every step until some particle
     has moved half the skin since it was built. Operators cut each pair at their own re and rows
     are in ascending order, so results are bitwise the same whenever the list is rebuilt."""
+
+    settings: ClassVar[tuple[Setting, ...]] = (
+        Setting("neighbour_skin_over_l0", 0.5,
+                "extra radius of the neighbour list in l0, so that one list serves several steps (rebuilt once a "
+                "particle has moved half of it); results do not depend on it", 0.0, 2.0),
+    )
 
     def __init__(self, wide_radius: float, near_radius: float, skin: float, n_pressure: int):
         self.wide_radius = wide_radius

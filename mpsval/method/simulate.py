@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpsval.cases import Case
-from mpsval.method.options import MethodOptions
-from mpsval.method.step import OutputSchedule, Simulation, StepSchedule, StepStats, resolve
+from mpsval.method.options import MethodOptions, resolve
+from mpsval.method.schedule import OutputSchedule, StepSchedule
+from mpsval.method.step import Simulation, StepStats
 
 
 @dataclass

@@ -32,8 +32,9 @@ from mpsval.io import task_archive as ta
 from mpsval.io.provenance import solver_fingerprint
 from mpsval.kernels import compiled as fk
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
+from mpsval.method.options import resolve
 from mpsval.method.simulate import SimulationResult, simulate
-from mpsval.method.step import SimulationError, resolve
+from mpsval.method.step import SimulationError
 from mpsval.version import __version__
 
 RUNS_DIR = "runs"

@@ -1,12 +1,13 @@
-"""The particle-distribution (asymmetry) free-surface criterion (after Khayyer, Gotoh & Shao 2009;
-issue 12): kernels against their twins, the flat-surface lattice constant by hand, and the
-criterion on lattices whose answer is known."""
+"""The free-surface criteria (mpsval.method.stages.free_surface): the neighbour-count criterion
+(Tanaka & Masunaga 2010) and the particle-distribution (asymmetry) criterion (after Khayyer, Gotoh
+& Shao 2009): kernels against their twins, the flat-surface lattice constant by hand, and the
+criteria on lattices whose answer is known."""
 
 import math
 
 import numpy as np
 import pytest
-from test_free_surface_shifting import L0, block, sheared_block_simulation
+from stage_cases import L0, block, sheared_block_simulation
 from test_kernels import RE_OVER_L0, assert_close
 
 from mpsval.kernels import compiled as fk
@@ -101,10 +102,10 @@ def test_lattice_block_flags_its_surface_rows_only():
     assert np.all(roles[plain == ROLE_UNKNOWN] == ROLE_UNKNOWN)
 
 
-def test_sheared_interior_is_not_flagged_but_the_surface_row_is():
+def test_sheared_interior_is_kept_by_the_asymmetry_criterion():
     # catches: a criterion that leaves sheared interior particles out of the PPE (the defect of
     # n* < beta n0 alone) or that unflags true surface particles. The lattice sheared by x += 0.3 z
-    # and dilated by 2 % (tests/test_free_surface_shifting.py) has n* = 0.934 n0 < 0.97 n0 inside,
+    # and dilated by 2 % (stage_cases.sheared_block_simulation) has n* = 0.934 n0 < 0.97 n0 inside,
     # so number-density flags the interior; an affine map keeps each neighbourhood centrally
     # symmetric, so F_i = 0 to rounding there and the new criterion keeps it in the PPE. The top
     # row keeps |F| near |F_flat| and stays flagged.
@@ -148,3 +149,39 @@ def test_asymmetry_ratio_option():
         MethodOptions(free_surface_asymmetry_ratio=1.5)
     with pytest.raises(ValueError, match="ratio must lie in"):
         fk.ppe_roles_asymmetric(np.zeros(1, dtype=np.int64), np.ones(1), 1.0, 0.97, np.ones(1), 0.3, 0.0)
+
+
+def test_sheared_interior_is_kept_by_the_count_criterion():
+    # catches: a count criterion that does not keep supported particles in the PPE, and one that
+    # also unflags true surface particles. A lattice sheared by x += 0.3 z and dilated by 2 % in
+    # spacing (what a deforming patch does, issue 12) has n* = 0.934 n0 < 0.97 n0 in its interior
+    # while every interior particle keeps 12-16 neighbours (>= 0.85 N0 = 10.2); a particle of the
+    # top row has lost the upper half of them (7-8). The interior is what lies 3 spacings or more
+    # from every edge (full support within 2.1 l0).
+    pos = block()
+    pos[:, 0] += 0.3 * pos[:, 1]
+    pos *= 1.02
+    kind = np.zeros(len(pos), dtype=np.int64)
+    re = 2.1 * L0
+    nbrs = fk.neighbours(pos, re)
+    n0, _ = fk.reference_lattice(2, 2.1, L0)
+    nd = fk.number_density(pos, nbrs, re)
+    count = fk.neighbour_count(pos, nbrs, re)
+    column, row = np.round(np.linalg.solve([[1.02, 0.306], [0.0, 1.02]], pos.T / L0)).astype(int)
+    interior = (column >= 3) & (column <= 12) & (row >= 3) & (row <= 6)
+    top = (row == 9) & (column >= 3) & (column <= 12)
+    plain = fk.ppe_roles(kind, nd, n0, 0.97)
+    assert np.all(plain[interior] == ROLE_DIRICHLET), "the lattice must dip below beta n0 for the test to mean anything"
+    counted = fk.ppe_roles_counted(kind, nd, n0, 0.97, count, fk.lattice_neighbour_count(2, 2.1), 0.85)
+    assert not np.any(counted[interior] == ROLE_DIRICHLET)
+    assert np.all(counted[top] == ROLE_DIRICHLET)
+
+
+def test_the_step_uses_the_free_surface_option():
+    # catches: a step that ignores free_surface (computes the roles with n* < beta n0 whatever the
+    # option says). One step of the sheared block: the count criterion leaves only the edges flagged.
+    flagged = {}
+    for criterion in ("number-density", "number-density-and-count"):
+        sim = sheared_block_simulation(free_surface=criterion, shifting="none")
+        flagged[criterion] = sim.step().n_free_surface
+    assert flagged["number-density-and-count"] < 0.6 * flagged["number-density"]

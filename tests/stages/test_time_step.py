@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from mpsval.cases.builtin import builtin_case
-from mpsval.method.options import DT_GROWTH, method_options
+from mpsval.method.options import method_options
+from mpsval.method.stages.time_step import DT_GROWTH
 from mpsval.method.step import Simulation
 
 

@@ -184,32 +184,38 @@ def test_every_surface_row_of_a_lattice_block_has_the_full_lattice_diagonal(dim,
         assert matrix.has_sorted_indices
 
 
+def ppe_matrix(sim, pos, ppe_role, nbrs, surface):
+    """The PPE matrix the step assembles: the Laplacian's, completed at the rows ``surface``."""
+    matrix, dirichlet = sim.stages.laplacian.matrix(pos, ppe_role, np.zeros(sim.particles.n), nbrs)
+    sim.stages.stabilisation.complete_matrix(matrix, ppe_role, pos, surface, nbrs, sim.stages.laplacian)
+    return matrix, dirichlet
+
+
 @pytest.mark.parametrize("laplacian", ["standard", "hl", "hl-normalised"])
 def test_the_solver_completes_the_surface_rows(laplacian):
-    """Simulation.ppe_matrix on the still tank's initial lattice: a surface row's diagonal is -c times
+    """The PPE matrix of the solver's stages on the still tank's initial lattice: a surface row's diagonal is -c times
     the lattice sum less what its left-out dummies carry (they count as present in the deficit)."""
     sim = Simulation(builtin_case("hydrostatic"),
                      method_options("cmps", {"free_surface_stabilisation": "virtual-particles",
                                              "laplacian": laplacian}), 0.02)
     part = sim.particles
     lists, _ = sim.cache.get(part.pos)
-    role = sim.roles(part.pos, fk.number_density(part.pos, lists.near, sim.re_n), lists.near)
-    surface = sim.surface_rows(role)
+    flags = sim.classify(part.pos, lists)
+    role, surface, ppe_role = flags.role, flags.surface, flags.ppe_role
     assert surface.sum() == 10 and (part.kind[surface] == KIND_FLUID).all()
     assert (role[part.kind != KIND_FLUID] == ROLE_DIRICHLET).any(), "walls above the water stay Dirichlet"
-    ppe_role = np.where(surface, ROLE_UNKNOWN, role)
-    matrix, _ = sim.ppe_matrix(part.pos, ppe_role, np.zeros(part.n), lists.wide, surface)
-    plain, _ = sim.ppe_matrix(part.pos, ppe_role, np.zeros(part.n), lists.wide, np.zeros(part.n, dtype=bool))
+    matrix, _ = ppe_matrix(sim, part.pos, ppe_role, lists.wide, surface)
+    plain, _ = ppe_matrix(sim, part.pos, ppe_role, lists.wide, np.zeros(part.n, dtype=bool))
     rows = surface[ppe_role == ROLE_UNKNOWN]
     if laplacian == "standard":
-        c, pair = 2.0 * sim.dim / (sim.n0_lap * sim.lam), lambda r: ref.weight(r, sim.re_lap)
+        c, pair = 2.0 * sim.dim / (sim.lattice.n0_lap * sim.lattice.lam), lambda r: ref.weight(r, sim.lattice.re_lap)
     else:
-        c, pair = sim.hl_coefficient, lambda r: sim.re_lap / r**3
+        c, pair = sim.stages.laplacian.coefficient, lambda r: sim.lattice.re_lap / r**3
     i, j = lists.wide.rows(), lists.wide.indices
     r = np.linalg.norm(part.pos[j] - part.pos[i], axis=1)
-    dummy = (r < sim.re_lap) & (part.kind[j] == 2) & surface[i]
+    dummy = (r < sim.lattice.re_lap) & (part.kind[j] == 2) & surface[i]
     dummies = np.bincount(i[dummy], weights=pair(r[dummy]), minlength=part.n)[surface]
-    np.testing.assert_allclose(matrix.diagonal()[rows], -c * (sim.laplacian_lattice_sum - dummies), rtol=ROUND_OFF)
+    np.testing.assert_allclose(matrix.diagonal()[rows], -c * (sim.stages.laplacian.lattice_sum - dummies), rtol=ROUND_OFF)
     np.testing.assert_array_equal(matrix.diagonal()[~rows], plain.diagonal()[~rows])
     assert (matrix - plain).count_nonzero() == rows.sum(), "only the surface rows' diagonal changes"
 
@@ -222,16 +228,17 @@ def test_the_solver_source_of_a_still_lattice_surface_vanishes():
                      method_options("cmps", {"free_surface_stabilisation": "virtual-particles"}), 0.02)
     part, dt = sim.particles, 1e-3
     lists, _ = sim.cache.get(part.pos)
-    nd = fk.number_density(part.pos, lists.near, sim.re_n)
-    surface = sim.surface_rows(sim.roles(part.pos, nd, lists.near))
-    virtual = sim.virtual_density(surface, nd)
-    source = sim.ppe_source(part.pos, part.vel, lists.near, nd, dt) + sim.virtual_density_source(virtual, dt)
+    flags = sim.classify(part.pos, lists)
+    nd, surface = flags.number_density, flags.surface
+    virtual = sim.stages.stabilisation.virtual_density(surface, nd)
+    plain = sim.stages.source.source(part.pos, part.vel, lists.near, nd, dt)
+    source = sim.source(part.pos, part.vel, lists, flags, None, dt)
     scale = sim.options.density_relaxation * sim.case.rho / dt**2
     assert np.abs(source[surface]).max() <= ROUND_OFF * scale
-    flat = np.isclose(virtual, sim.void_density_flat, rtol=ROUND_OFF)
+    flat = np.isclose(virtual, sim.lattice.void_density_flat, rtol=ROUND_OFF)
     assert flat[surface].sum() == surface.sum() - 2, "all but the two corners get V_flat"
-    np.testing.assert_allclose(-sim.virtual_density_source(virtual, dt)[surface & flat],
-                               scale * sim.void_density_flat / sim.n0_n, rtol=ROUND_OFF)
+    np.testing.assert_allclose((plain - source)[surface & flat],
+                               scale * sim.lattice.void_density_flat / sim.lattice.n0_n, rtol=ROUND_OFF)
 
 
 @pytest.mark.parametrize("dim, per_side", [(2, 14), (3, 10)])
@@ -268,16 +275,11 @@ def surface_pressure_with_pair(stabilisation, gap_over_l0):
     left, right = top[len(top) // 2 - 1], top[len(top) // 2]
     pos[right, 0] = pos[left, 0] + gap_over_l0 * L0
     lists, _ = sim.cache.fresh().get(pos)
-    nd = fk.number_density(pos, lists.near, sim.re_n)
-    role = sim.roles(pos, nd, lists.near)
-    surface = sim.surface_rows(role)
-    ppe_role = np.where(surface, ROLE_UNKNOWN, role)
+    flags = sim.classify(pos, lists)
+    role, surface, ppe_role, unknown = flags.role, flags.surface, flags.ppe_role, flags.unknown
     dt, rho = 1e-3, 1000.0
-    source = np.full(part.n, -2.0 * rho * 9.81 / 0.2) + sim.ppe_source(pos, part.vel, lists.near, nd, dt)
-    if surface.any():
-        source += sim.virtual_density_source(sim.virtual_density(surface, nd), dt)
-    matrix, dirichlet = sim.ppe_matrix(pos, ppe_role, np.zeros(part.n), lists.wide, surface)
-    unknown = ppe_role == ROLE_UNKNOWN
+    source = np.full(part.n, -2.0 * rho * 9.81 / 0.2) + sim.source(pos, part.vel, lists, flags, None, dt)
+    matrix, dirichlet = ppe_matrix(sim, pos, ppe_role, lists.wide, surface)
     p = np.zeros(part.n)
     p[unknown] = ppe.solve(matrix, source[unknown] - dirichlet, "direct").pressure
     np.maximum(p, 0.0, out=p)
@@ -352,7 +354,7 @@ def test_still_tank_surface_pressure_and_field_error():
     nf, steps, rho_g = sim.n_fluid, 600, case.rho * 9.81
     k, r = lattice_points(2, sim.options.re_lap_over_l0)
     above = k[:, 1] > 0
-    bound = rho_g * sim.dx * ((sim.options.re_lap_over_l0 / r[above] - 1.0) * (k[above, 1] - 0.5)).sum() / sim.n0_lap
+    bound = rho_g * sim.dx * ((sim.options.re_lap_over_l0 / r[above] - 1.0) * (k[above, 1] - 0.5)).sum() / sim.lattice.n0_lap
     assert bound == pytest.approx(0.35 * rho_g * sim.dx, rel=0.01)
     top = np.isclose(sim.particles.pos[:nf, 1], sim.particles.pos[:nf, 1].max())
     errors = []
@@ -399,16 +401,23 @@ def test_error_compensation_sees_the_completed_number_density():
     vel = np.zeros_like(part.vel)
     # expanding (Dn/Dt < 0): with the raw deficit e < 0, n moves away from n0 and ECS is 2 e Dn/Dt
     vel[: sim.n_fluid] = 0.3 * (part.pos[: sim.n_fluid] - [0.1, 0.0])
-    nd, rate = sim.compensation_state(part.pos, vel, lists.near)
-    surface = sim.surface_rows(sim.roles(part.pos, nd, lists.near))
+    stages = sim.stages
+    nd, rate = stages.compensation.start(part.pos, vel, lists.near, stages.source)
+    surface = sim.classify(part.pos, lists).surface
     assert np.abs(rate[surface]).min() > 0.0
-    completed = sim.error_compensation(nd, rate, surface, dt)
-    raw = sim.error_compensation(nd, rate, np.zeros_like(surface), dt)
-    scale = sim.case.rho / (sim.n0_n * dt) * np.abs(rate[surface]).max()
+
+    def compensation(rows):
+        total = np.zeros(part.n)
+        stages.compensation.add(total, (nd, rate), rows, stages.stabilisation, stages.source, dt)
+        return total
+
+    completed, raw = compensation(surface), compensation(np.zeros_like(surface))
+    scale = sim.case.rho / (sim.lattice.n0_n * dt) * np.abs(rate[surface]).max()
     assert np.abs(completed[surface]).max() <= ROUND_OFF * scale
-    flat = surface & np.isclose(sim.virtual_density(surface, nd), sim.void_density_flat, rtol=ROUND_OFF)
+    flat = surface & np.isclose(stages.stabilisation.virtual_density(surface, nd), sim.lattice.void_density_flat,
+                                rtol=ROUND_OFF)
     assert flat.sum() == surface.sum() - 2
-    assert np.abs(raw[flat]).min() > 0.1 * scale * sim.void_density_flat / sim.n0_n
+    assert np.abs(raw[flat]).min() > 0.1 * scale * sim.lattice.void_density_flat / sim.lattice.n0_n
     np.testing.assert_array_equal(completed[~surface], raw[~surface])
 
 
@@ -424,20 +433,21 @@ def test_the_step_applies_the_void_gradient_term_of_the_flagged_particles():
         sim.step()
     pos0, vel0 = part.pos.copy(), part.vel.copy()
     lists, _ = sim.cache.get(pos0)
-    visc = sim.viscous_term(pos0, vel0, lists.wide)
+    visc = sim.stages.viscosity.term(pos0, vel0, lists.wide)
     dt = sim.step().dt
     vel_star = vel0.copy()
     vel_star[:nf] += dt * (sim.gravity + visc[:nf])
     pos_star = pos0.copy()
     pos_star[:nf] += dt * vel_star[:nf]
     lists, _ = sim.cache.fresh().get(pos_star)
-    role = sim.roles(pos_star, fk.number_density(pos_star, lists.near, sim.re_n), lists.near)
-    pressure_lists = fk.sublist(pos_star, lists.near, sim.re_n, npr)
-    plain = fk.gradient_cmps_corrected(pos_star[:npr], part.p[:npr], pressure_lists, sim.re_n, sim.n0_n)
-    receives = fk.space_potential_receivers(pos_star[:npr], role[:npr], pressure_lists, sim.re_n)
-    term = fk.space_potential_gradient(pos_star[:npr], part.p[:npr], receives, pressure_lists, sim.re_n, sim.n0_n,
+    flags = sim.classify(pos_star, lists)
+    re_n, n0_n = sim.lattice.re_n, sim.lattice.n0_n
+    pressure_lists = fk.sublist(pos_star, lists.near, re_n, npr)
+    plain = fk.gradient_cmps_corrected(pos_star[:npr], part.p[:npr], pressure_lists, re_n, n0_n)
+    receives = fk.space_potential_receivers(pos_star[:npr], flags.role[:npr], pressure_lists, re_n)
+    term = fk.space_potential_gradient(pos_star[:npr], part.p[:npr], receives, pressure_lists, re_n, n0_n,
                                        "cmps-corrected", 0.0)
-    surface = sim.surface_rows(role)[:nf]
+    surface = flags.surface[:nf]
     assert (receives[:nf][surface] == 1).all()
     assert np.abs(term[:nf][surface]).max() > 0.01 * np.abs(plain[:nf]).max()
     expected = vel_star[:nf] - dt / sim.case.rho * (plain + term)[:nf]

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 from conftest import perturbed_lattice
-from test_free_surface_shifting import L0, tank_lattice
+from stage_cases import L0, tank_lattice
 from test_kernels import RE_OVER_L0, assert_close
 
 from mpsval.cases.builtin import builtin_case
@@ -271,7 +271,7 @@ def test_steps_with_hl_normalised_stay_near_hydrostatic(wall_pressure, monkeypat
     monkeypatch.setattr(fk, "neumann_wall_term", eq6_kernel)
     sim = Simulation(case, method_options("cmps-hs", {"laplacian": "hl-normalised", "wall_pressure": wall_pressure}),
                      dx)
-    assert sim.hl_coefficient == fk.hl_normalised_coefficient(2, 4.0 * dx, fk.lattice_inverse_distance_sum(2, 4.0, dx))
+    assert sim.stages.laplacian.coefficient == fk.hl_normalised_coefficient(2, 4.0 * dx, fk.lattice_inverse_distance_sum(2, 4.0, dx))
     for _ in range(10):
         sim.step()
     nf = sim.n_fluid
@@ -284,6 +284,7 @@ def test_steps_with_hl_normalised_stay_near_hydrostatic(wall_pressure, monkeypat
 def test_the_published_form_is_wired_to_its_constant():
     case = builtin_case("hydrostatic")
     sim = Simulation(case, method_options("cmps-hs", {"laplacian": "hl"}), case.dx)
-    n0, _ = fk.reference_lattice(2, 4.0, case.dx)
-    assert sim.hl_coefficient == fk.hl_coefficient(2, n0)
-    assert Simulation(case, method_options("cmps-hs"), case.dx).hl_coefficient is None
+    n0, lam = fk.reference_lattice(2, 4.0, case.dx)
+    assert sim.stages.laplacian.coefficient == fk.hl_coefficient(2, n0)
+    # and the default keeps Eq. 6's constant 2D/(lambda n0)
+    assert Simulation(case, method_options("cmps-hs"), case.dx).stages.laplacian.coefficient == 2 * 2 / (n0 * lam)

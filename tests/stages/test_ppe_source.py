@@ -14,7 +14,8 @@ from mpsval.kernels import compiled as fk
 from mpsval.kernels import twins as ref
 from mpsval.kernels.constants import KIND_DUMMY
 from mpsval.method import step as step_module
-from mpsval.method.options import HIGHER_ORDER_SOURCES, MethodOptions, OptionError, method_options
+from mpsval.method.options import MethodOptions, OptionError, method_options
+from mpsval.method.stages.ppe_source import HIGHER_ORDER_SOURCES
 from mpsval.method.step import Simulation
 
 L0 = 0.01
@@ -148,10 +149,10 @@ def test_the_step_adds_the_ecs_of_the_state_at_its_start(monkeypatch):
         dt = sim.step().dt
         unknown[label] = (sim.particles.kind != KIND_DUMMY) & ~sim.free_surface
     np.testing.assert_array_equal(unknown["ecs"], unknown["none"])
-    nbrs = ref.neighbours(pos, sim.re_n)
-    rate = ref.number_density_rate_normalised(pos, vel, nbrs, sim.re_n, sim.n0_n, sim.inverse_distance_sum_n)
-    nd = ref.number_density(pos, nbrs, sim.re_n)
-    expected = ref.error_compensating_source(nd, rate, sim.n0_n, sim.case.rho, dt, -1.0)[unknown["ecs"]]
+    nbrs = ref.neighbours(pos, sim.lattice.re_n)
+    rate = ref.number_density_rate_normalised(pos, vel, nbrs, sim.lattice.re_n, sim.lattice.n0_n, sim.lattice.inverse_distance_sum_n)
+    nd = ref.number_density(pos, nbrs, sim.lattice.re_n)
+    expected = ref.error_compensating_source(nd, rate, sim.lattice.n0_n, sim.case.rho, dt, -1.0)[unknown["ecs"]]
     scale = np.abs(captured["none"]).max()
     assert np.abs(expected).max() > 1e-3 * scale  # the ECS is not negligible in this state
     assert np.count_nonzero(expected < 0.0) > 0.5 * expected.size  # compressed and compressing: restoring

@@ -15,7 +15,8 @@ from mpsval.kernels import compiled as fk
 from mpsval.kernels import twins as ref
 from mpsval.kernels.constants import GRADIENT_PAIR_FACTORS, ROLE_DIRICHLET, ROLE_UNKNOWN
 from mpsval.method.options import method_options
-from mpsval.method.step import GRADIENT_KERNELS, Simulation
+from mpsval.method.stages.pressure_gradient import PressureGradient
+from mpsval.method.step import Simulation
 from mpsval.vv import convergence as cv
 from mpsval.vv import distributions as dist
 from mpsval.vv import manufactured as mf
@@ -27,7 +28,7 @@ ROUND_OFF = 1e-12
 
 
 def gradient(form, pos, p, nbrs, re, n0):
-    return getattr(fk, GRADIENT_KERNELS[form])(pos, p, nbrs, re, n0)
+    return getattr(fk, PressureGradient.variants[form].kernel)(pos, p, nbrs, re, n0)
 
 
 @pytest.fixture(params=RE_OVER_L0)

@@ -1,0 +1,174 @@
+"""The source term of the PPE: the density-invariance source of Eq. 10 or the higher-order source of
+Eqs. 24-26, the error-compensating source added to the latter, and the weak compressibility.
+
+With compressibility alpha the PPE becomes lap p - rho alpha/dt^2 p = source (n/n0 - 1 = alpha p),
+which also keeps a fully confined fluid solvable.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mpsval.kernels import compiled as fk
+from mpsval.method.settings import OptionError, Setting
+from mpsval.method.stages.base import Concern
+
+
+class PPESource(Concern):
+    """The PPE source."""
+
+    option = "ppe_source"
+    default = "density"
+    doc = "the PPE source: Eq. 10 or a form of the higher-order source of Eq. 26"
+    settings = (Setting("compressibility", 0.45e-9,
+                        "alpha in lap p - rho alpha/dt^2 p = source, 1/Pa (water: 0.45e-9); up to 1e-5, a sound speed "
+                        "of 10 m/s", 0.0, 1e-5),)
+
+    #: the weight of the Eq. 10 density-error term in the source, which the virtual surface
+    #: particles complete (SurfaceStabilisation.add_virtual_source)
+    density_error_weight: float
+
+    def source(self, pos, vel, nbrs: fk.Neighbours, number_density: np.ndarray, dt: float) -> np.ndarray:
+        """The source of every particle at the predicted state (Eq. 10 or Eq. 26 with its density-error term)."""
+        raise NotImplementedError
+
+    def compressibility_shift(self, dt: float) -> float:
+        """rho alpha / dt^2, the shift of the PPE's diagonal."""
+        return self.fluid.rho * self.options.compressibility / dt**2
+
+
+class DensitySource(PPESource, value="density"):
+    """Eq. 10, relaxed: gamma rho/dt^2 (n0 - n*)/n0."""
+
+    settings = (Setting("density_relaxation", 0.2,
+                        "gamma of Eq. 10 (1 in the paper): the lattice-sum gain of the operators (up to 1.4) makes "
+                        "gamma = 1 oscillate; 0.2 is the usual MPS relaxation", 0.01, 1.0),)
+
+    @property
+    def density_error_weight(self) -> float:
+        return self.options.density_relaxation
+
+    @classmethod
+    def validate(cls, options):
+        if options.density_error_weight != 0.0:
+            raise OptionError("density_error_weight adds the Eq. 10 density error to a higher-order source; "
+                              "with ppe_source = 'density' it must be 0 (use density_relaxation instead)")
+
+    def source(self, pos, vel, nbrs, number_density, dt):
+        lattice = self.lattice
+        return self.options.density_relaxation * fk.ppe_source_density(number_density, lattice.n0_n, self.fluid.rho, dt)
+
+
+class HigherOrderSource(PPESource):
+    """s rho/(n0 dt) Dn/Dt (Eqs. 24-26) plus a weighted Eq. 10 density-error term.
+
+    Eq. 10 follows from Eq. 23 with the correction-step rate (n0 - n*)/dt, which is minus the rate
+    that the predicted velocity u* imposes (n* - n_k = dt Dn/Dt|u*, n_k = n0). Eq. 26 substitutes the
+    u* rate of Eqs. 24-25 for it unchanged, which reverses the sign: a compressed region
+    (Dn/Dt > 0) then gets negative pressure. The sign s is +1 as printed, -1 consistent with Eq. 10."""
+
+    settings = (Setting("density_error_weight", 0.0,
+                        "weight of an Eq. 10 density-error term added to the higher-order source (0: Eq. 26 alone)",
+                        0.0, 1.0),)
+    #: s in s rho/(n0 dt) Dn/Dt
+    sign: float
+
+    @property
+    def density_error_weight(self) -> float:
+        return self.options.density_error_weight
+
+    def rate(self, pos, vel, nbrs: fk.Neighbours) -> np.ndarray:
+        """Dn/Dt of Eq. 25 within re_n."""
+        return fk.number_density_rate(pos, vel, nbrs, self.lattice.re_n)
+
+    def higher_order(self, pos, vel, nbrs, dt) -> np.ndarray:
+        lattice = self.lattice
+        return self.sign * fk.ppe_source_hs(pos, vel, nbrs, lattice.re_n, lattice.n0_n, self.fluid.rho, dt)
+
+    def source(self, pos, vel, nbrs, number_density, dt):
+        higher_order = self.higher_order(pos, vel, nbrs, dt)
+        weight = self.options.density_error_weight
+        if weight == 0.0:
+            return higher_order
+        return higher_order + weight * fk.ppe_source_density(number_density, self.lattice.n0_n, self.fluid.rho, dt)
+
+
+class PrintedHigherOrderSource(HigherOrderSource, value="hs"):
+    """Eq. 26 as printed: rho/(n0 dt) Dn/Dt."""
+
+    sign = 1.0
+
+
+class CorrectedHigherOrderSource(HigherOrderSource, value="hs-corrected"):
+    """Eq. 26 with the sign that makes it the linearisation of Eq. 10: -rho/(n0 dt) Dn/Dt."""
+
+    sign = -1.0
+
+
+class NormalisedHigherOrderSource(HigherOrderSource, value="hs-normalised"):
+    """hs-corrected with Dn/Dt scaled so that it equals -n0 div u on the lattice (Eq. 25 overestimates
+    it by (re/dim) sum 1/r / n0, 1.42 at re = 2.1 l0 in 2-D)."""
+
+    sign = -1.0
+
+    def rate(self, pos, vel, nbrs):
+        lattice = self.lattice
+        return fk.number_density_rate_normalised(pos, vel, nbrs, lattice.re_n, lattice.n0_n,
+                                                 lattice.inverse_distance_sum_n)
+
+    def higher_order(self, pos, vel, nbrs, dt):
+        return self.sign * self.fluid.rho / (self.lattice.n0_n * dt) * self.rate(pos, vel, nbrs)
+
+
+#: the ppe_source values of a higher-order source
+HIGHER_ORDER_SOURCES = tuple(value for value, variant in PPESource.variants.items()
+                             if issubclass(variant, HigherOrderSource))
+
+
+class ErrorCompensation(Concern):
+    """The error-compensating source added to a higher-order one."""
+
+    option = "error_compensation"
+    default = "none"
+    doc = "the error-compensating source of Khayyer & Gotoh (2011) added to a higher-order source"
+
+    def start(self, pos, vel, nbrs: fk.Neighbours, source: PPESource):
+        """What the compensation needs of the state k, before the prediction moves the particles."""
+        raise NotImplementedError
+
+    def add(self, total: np.ndarray, start, surface: np.ndarray, stabilisation, source: PPESource, dt: float) -> None:
+        """Adds the compensation to ``total`` in place."""
+        raise NotImplementedError
+
+
+class NoCompensation(ErrorCompensation, value="none"):
+    """No compensating source."""
+
+    def start(self, pos, vel, nbrs, source):
+        return None
+
+    def add(self, total, start, surface, stabilisation, source, dt):
+        return None
+
+
+class CompensatingSource(ErrorCompensation, value="ecs"):
+    """s rho/(n0 dt) [|e| Dn/Dt + |Dn/Dt| e], e = (n - n0)/n0 and Dn/Dt (the source's kernel) at the
+    start of the step (Khayyer & Gotoh 2011); its coefficients come from the state and vanish at rest."""
+
+    @classmethod
+    def validate(cls, options):
+        if options.ppe_source not in HIGHER_ORDER_SOURCES:
+            raise OptionError(f"error_compensation = 'ecs' compensates the error of a higher-order source; with "
+                              f"ppe_source = {options.ppe_source!r} it is not allowed (choose ppe_source = "
+                              f"{', '.join(HIGHER_ORDER_SOURCES)}, or error_compensation = 'none')")
+
+    def start(self, pos, vel, nbrs, source):
+        """n_k (Eq. 8) and (Dn/Dt)_k with the chosen source's kernel, both within re_n."""
+        return fk.number_density(pos, nbrs, self.lattice.re_n), source.rate(pos, vel, nbrs)
+
+    def add(self, total, start, surface, stabilisation, source, dt):
+        """At the surface rows of virtual particles n_k is completed by them, as the density-error
+        terms are (SurfaceStabilisation.virtual_density)."""
+        number_density, rate = start
+        number_density = number_density + stabilisation.virtual_density(surface, number_density)
+        total += fk.error_compensating_source(number_density, rate, self.lattice.n0_n, self.fluid.rho, dt, source.sign)
