@@ -100,8 +100,9 @@ $(PEER_STAMP): $(PEER_REQUIREMENTS)
 	$(PEER_BIN)/python -m pip install --quiet --no-build-isolation -r $(PEER_REQUIREMENTS)
 	touch $@
 
-# mpsval (cmps-hs and the issue-12 preset) against PySPH (IISPH) and SPlisHSPlasH (DFSPH) on a 2-D dam break:
-# cost per particle-step and per simulated second at 1 and 2 threads; about 15 minutes after the install
+# mpsval (cmps-hs and the new preset cmps-hs-hl-wc-asym-vp-shift) against PySPH (IISPH) and SPlisHSPlasH
+# (DFSPH) on a 2-D dam break: cost per particle-step and per simulated second at 1 and 2 threads; about
+# 15 minutes after the install
 bench-peer: $(STAMP) $(PEER_STAMP)
 	$(BIN)/python benchmarks/peer.py --peer-python $(PEER_BIN)/python
 

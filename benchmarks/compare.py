@@ -42,7 +42,7 @@ try:
     from mpsval.kernels import compiled as fk
     from mpsval.method.options import method_options
     from mpsval.method.step import Simulation
-except ImportError:  # a baseline from before the package layout of issue 10
+except ImportError:  # a baseline from before mpsval.method (mpsval.options and mpsval.solver at the top)
     from mpsval import kernels as fk
     from mpsval.options import method_options
     from mpsval.solver import Simulation

@@ -6,8 +6,9 @@ What is compared, for every code at equal OpenMP thread count (1 and 2 by defaul
 * microseconds per particle-step, ``loop seconds / (steps * particles)``, where ``particles``
   counts every particle the code carries, fluid and wall (mpsval's wall and dummy particles,
   PySPH's boundary array, SPlisHSPlasH's boundary particles). The table also gives the same time
-  divided by the fluid particles alone ("us/fluid-p"), the figure the issue quotes for DFSPH
-  (1.4-1.5 us per fluid-particle-step on 1 thread on this machine kind);
+  divided by the fluid particles alone ("us/fluid-p"), the figure in which DFSPH's cost was stated
+  before this benchmark existed (1.4-1.5 us per fluid-particle-step on 1 thread on this machine
+  kind; this benchmark measures it again, column us_per_fluid_particle_step of peer.csv);
 * seconds of wall time per simulated second, ``loop seconds / simulated time``, where the
   simulated time is the physical time that the timed steps advanced, beside the steps per
   simulated second: the codes choose their time steps differently, so this compares the cost of
@@ -18,9 +19,9 @@ thread count: below 1 means mpsval is cheaper. ``reports/bench/peer.csv`` has on
 mpsval row also holds its ratios against each peer at its thread count.
 
 mpsval: the 2-D Lobovsky dam break (``mpsval/cases/dam-break-lobovsky``) at dx = 5 mm (9,480
-particles, 7,200 of them fluid) with the presets cmps-hs and issue 12's ``NEW_PRESET``, run in
-this process through ``benchmarks/solver.py``'s ``run()``, which times the ``sim.step()`` loop
-from the first step.
+particles, 7,200 of them fluid) with the presets cmps-hs and ``NEW_PRESET``
+(cmps-hs-hl-wc-asym-vp-shift), run in this process through ``benchmarks/solver.py``'s ``run()``,
+which times the ``sim.step()`` loop from the first step.
 
 The peers run in the separate virtual environment ``.venv-peer`` (``make bench-peer`` builds it
 from ``benchmarks/peer-requirements.txt``), each in a subprocess with ``OMP_NUM_THREADS`` set:

@@ -1,15 +1,15 @@
-"""Pressure quality of every preset (issue 12) on three cases: quality outputs, never a test.
+"""Pressure quality of every preset on three cases: quality outputs, never a test.
 
 Each case runs at each preset's own default time step, optionally with option overrides
-(``--set key=value``, the one-factor-at-a-time diagnosis of issue 12). Metrics are those of
-mpsval/vv/metrics.py (definitions and windows in their docstrings); each is printed beside its
-issue-12 target and whether it is met.
+(``--set key=value``; benchmarks/pressure_diagnosis.sh runs the one-factor-at-a-time diagnosis
+with it). Metrics are those of mpsval/vv/metrics.py (definitions and windows in their
+docstrings); each is printed beside its target (the pressure-quality targets of docs/methods.md)
+and whether it is met.
 
 ``tank``: the built-in ``hydrostatic`` case (H = 0.2 m of still water in a 0.2 m wide tank) at
 dx = H/40, from rest to t = 2 s, window 1-2 s:
 - gauge step noise (``step_noise`` of the bottom gauge's p/(rho g H)), target <= 0.02;
-- gauge 10 ms HF RMS (``hf_rms``), target <= 0.02 (the issue asks every noise target of both
-  measures);
+- gauge 10 ms HF RMS (``hf_rms``), target <= 0.02 (every noise target holds for both measures);
 - field error: RMS over the fluid of (p - rho g (H - z))/(rho g H) (``hydrostatic_field_error``),
   root mean square over the window's snapshots (every 0.05 s), target <= 0.01;
 - wall-nearest error: mean over the window of p/(rho g (H - z_w)) - 1 for the wall particle
@@ -21,7 +21,7 @@ dx = H/40, from rest to t = 2 s, window 1-2 s:
 ``drop``: the built-in ``elliptic-drop`` (Monaghan 1994; exact solution in
 mpsval/vv/elliptic_drop.py), dx = 5 mm, 0-0.05 s, snapshots every 1 ms:
 - area: largest |A(t)/A(0) - 1| over the snapshots, A the alpha-shape area with alpha = 1.2 dx
-  (``area_ratio``), target <= 0.02 (the issue's free-patch target);
+  (``area_ratio``), target <= 0.02 (the target for a free patch);
 - spurious free surface, mean over the snapshots, target <= 0.01;
 - pressure error: RMS over the fluid and the snapshots from 5 ms of (p - p_exact)/(rho A0^2 R^2/2),
   reported; aspect: a/b at 0.05 s over the exact a/b, reported.
@@ -33,7 +33,7 @@ p/(rho g H), window 0.55-0.80 s:
 - sensor 1 10 ms-smoothed peak within 20 % of the experiment's;
 - means of sensors 1-4 over the window within 15 % of the experiment's;
 - spurious free surface, mean over the snapshots from 0.3 s (every 0.01 s), target <= 0.01;
-- impact instants of sensors 1-3 (first p* > 0.1) within 5 ms of the experiment's (issue 13).
+- impact instants of sensors 1-3 (first p* > 0.1) within 5 ms of the experiment's.
 The sensor-1 series of each run is kept (``series/``) and ``--plot`` draws every stored preset's
 beside the experiment, raw and 10 ms smoothed, into ``reports/pressure/sensor1.png``.
 

@@ -1,9 +1,10 @@
 #!/bin/sh
-# The issue-12 diagnosis, one factor at a time: each line changes one option of a preset's
-# defaults and measures the pressure quality on the still tank (dx = H/40), the elliptic drop
-# (dx = 5 mm) and the Lobovsky dam break at dx = 10 mm (the coarser resolution keeps the whole
-# sweep to about an hour on one core). Rows go to $OUT/pressure_<case>.csv, keyed by preset and
-# options; the metrics and targets are those of benchmarks/pressure.py.
+# The diagnosis behind the new preset cmps-hs-hl-wc-asym-vp-shift, one factor at a time: each line
+# changes one option of a preset's defaults and measures the pressure quality on the still tank
+# (dx = H/40), the elliptic drop (dx = 5 mm) and the Lobovsky dam break at dx = 10 mm (the coarser
+# resolution keeps the whole sweep to about an hour on one core). Rows go to $OUT/pressure_<case>.csv,
+# keyed by preset and options; the metrics and targets are those of benchmarks/pressure.py
+# (docs/methods.md cites the rows).
 #
 #   OMP_NUM_THREADS=1 sh benchmarks/pressure_diagnosis.sh [cmps-hs]   # OUT=reports/bench/diagnosis
 set -e

@@ -5,24 +5,25 @@
    (cmps-hs-hl-wc-asym-vp-shift) with that solver at 1 and 2 threads, with the breakdown per phase
    (neighbour search, operators, PPE assembly, PPE solve, Python), PPE iterations per step, the
    peak memory per particle, and what a user pays: wall seconds and steps per simulated second.
-   Issue 15's targets: <= 2 us per particle-step at 1 thread, a 1 -> 2 thread speed-up >= 1.7.
+   The speed targets: <= 2 us per particle-step at 1 thread, a 1 -> 2 thread speed-up >= 1.7.
 2. Scaling: the same case at dx from 5 mm down to 0.4 mm (about 9.5 k to 1.15 M particles), cost
    per particle-step and PPE iterations against N for each PPE solver, 1 thread, over the same
-   early steps of the collapse at every N (the cost of a multigrid set-up is given apart). Issue
-   15's target: the cost at about 1 M at most 1.5 times that at 10 k.
+   early steps of the collapse at every N (the cost of a multigrid set-up is given apart). The
+   target: the cost at about 1 M at most 1.5 times that at 10 k.
 3. Orders (``--ordering-dx``, default the largest N): the scaling steps with the fluid particles
    as built, sorted by neighbour-search cell and shuffled (reorder_fluid): whether reordering the
-   particles in space pays at large N (issue 15, item 5).
+   particles in space pays at large N.
 4. Presets: the cost per particle-step of each preset of ``--cost-presets`` against cmps at
-   dx = 5 mm (amg, 1 thread, the same steps), in alternating rounds; the issue-12 target is that
-   the preset issue 12 adds costs at most 1.25 times cmps.
+   dx = 5 mm (amg, 1 thread, the same steps), in alternating rounds; the target is that the new
+   preset cmps-hs-hl-wc-asym-vp-shift costs at most 1.25 times cmps.
 
 Every point runs in a fresh process (so that its peak resident memory is its own: ru_maxrss
 minus the resident size before the case is built, per particle) after a few warm-up steps (the
 first neighbour search and multigrid set-up are counted in the later steps as they recur).
-Ratios within this one run are what count: the machine is shared. For scale (issue text, same
-machine kind, 1 thread): three open-source C++ MPS codes ran the dx = 5 mm case at 8.6, 10.4 and
-12.2 us per particle-step. Output: tables on stdout, ``dam_break.csv``, ``scaling.csv``,
+Ratios within this one run are what count: the machine is shared. For scale (figures given with
+the speed targets, measured outside this repository on the same machine kind at 1 thread; no
+committed output reproduces them): three open-source C++ MPS codes ran the dx = 5 mm case at 8.6,
+10.4 and 12.2 us per particle-step. Output: tables on stdout, ``dam_break.csv``, ``scaling.csv``,
 ``ordering.csv``, ``presets.csv`` and ``bench.nc`` in ``--out``.
 """
 
@@ -149,9 +150,9 @@ def measure(solver: str, threads: int, steps: int, dx: float, warmup: int, prese
 SCALING_WARMUP, SCALING_STEPS = 2, 3
 
 
-#: issue 15: the cost per particle-step at about 1 M particles at most this times that at 10 k
+#: target: the cost per particle-step at about 1 M particles at most this times that at 10 k
 SCALING_TARGET = 1.5
-#: issue 15: the 1 -> 2 thread speed-up of the dam break at dx = 5 mm at least this
+#: target: the 1 -> 2 thread speed-up of the dam break at dx = 5 mm at least this
 THREAD_TARGET = 1.7
 
 
@@ -206,7 +207,7 @@ def main() -> None:
     dam = [measure(solver, 1, args.steps, 0.005, args.warmup) for solver in SOLVERS]
     fastest = min(dam, key=lambda r: r["us"])
     dam.append(measure(fastest["solver"], 2, args.steps, 0.005, args.warmup))
-    # issue 15 makes the new preset the one to make fast: its cost at 1 and 2 threads beside cmps-hs's
+    # the new preset is the one the speed targets are for: its cost at 1 and 2 threads beside cmps-hs's
     new = [measure(fastest["solver"], threads, args.steps, 0.005, args.warmup, NEW_PRESET) for threads in (1, 2)]
     dam += new
     print(f"dam break (Lobovsky), dx = 5 mm, {dam[0]['n']} particles, {args.steps} steps after "
@@ -223,7 +224,7 @@ def main() -> None:
     print(f"\nfastest at 1 thread (cmps-hs): {fastest['solver']}")
     for label, pair in (("cmps-hs", (fastest, dam[len(SOLVERS)])), (NEW_PRESET, tuple(new))):
         speed_up = pair[0]["us"] / pair[1]["us"]
-        print(f"{label}: 1 -> 2 threads speed-up {speed_up:.2f} (issue 15 target >= {THREAD_TARGET}: "
+        print(f"{label}: 1 -> 2 threads speed-up {speed_up:.2f} (target >= {THREAD_TARGET}: "
               f"{'met' if speed_up >= THREAD_TARGET else 'missed'}); {pair[0]['us']:.2f} us per particle-step at 1 "
               f"thread (target <= 2: {'met' if pair[0]['us'] <= 2.0 else 'missed'})")
     print("against the C++ MPS codes (8.6, 10.4, 12.2 us, 1 thread): "
@@ -250,7 +251,7 @@ def main() -> None:
     print(f"\nwrote {args.out / 'dam_break.csv'}, {args.out / 'scaling.csv'}, {args.out / 'bench.nc'}")
 
 
-#: the preset issue 12 added, whose cost the issue bounds by 1.25 times that of cmps
+#: the new preset, whose cost the target bounds by 1.25 times that of cmps
 COST_PRESET = NEW_PRESET
 COST_TARGET = 1.25
 
@@ -279,8 +280,8 @@ ORDERS = ("as-built", "cell-sorted", "shuffled")
 
 
 def compare_orders(spacings: list[float]) -> list[dict]:
-    """Whether a spatial reordering of the particles pays (issue 15, item 5): the cost of the
-    scaling steps (amg, 1 thread) with the fluid in each of ORDERS, at each spacing."""
+    """Whether a spatial reordering of the particles pays: the cost of the scaling steps (amg,
+    1 thread) with the fluid in each of ORDERS, at each spacing."""
     rows = []
     for dx in spacings:
         for order in ORDERS:
@@ -314,7 +315,7 @@ def report_scaling(scaling: list[dict]) -> None:
         if large["n"] >= 10 * small["n"] and not large["error"]:
             ratio = large["us"] / small["us"]
             print(f"  {solver}: cost at {large['n']} particles / cost at {small['n']}: {ratio:.2f} "
-                  f"(issue 15 target <= {SCALING_TARGET}: {'met' if ratio <= SCALING_TARGET else 'missed'})")
+                  f"(target <= {SCALING_TARGET}: {'met' if ratio <= SCALING_TARGET else 'missed'})")
             if solver == "amg":
                 growth = large["iterations"] / small["iterations"]
                 bound = math.log(large["n"]) / math.log(small["n"])

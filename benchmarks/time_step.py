@@ -1,5 +1,5 @@
 """Fewer steps per simulated second without changing the answers: time-step rules against the
-validation metrics of the two dam breaks (issue 15, item 2).
+validation metrics of the two dam breaks.
 
 Each candidate rule is a set of time-step options (``courant``, ``time_step_speed``,
 ``acceleration_number``, see MethodOptions). Every candidate runs the Hu & Kashiwagi and the

@@ -1,4 +1,4 @@
-"""The `mpsval` command line (DESIGN §4): one subcommand per function below.
+"""The `mpsval` command line (its contract: docs/design.md): one subcommand per function below.
 
     mpsval cases                                                     built-in cases
     mpsval run CASE [--method PRESET] [--dx L0] [--t-end T] [--out DIR] [--threads N] [--resume]

@@ -120,7 +120,7 @@ def test_collapsing_dt_stops_with_the_criterion_and_what_to_try(case_file, tmp_p
 
 
 def test_a_dt_collapsed_by_the_acceleration_limit_names_it(case_file, tmp_path, capsys):
-    # the bug this catches: a limit of issue 15 without its entry in DT_REMEDIES (a KeyError, not a
+    # the bug this catches: a time-step limit without its entry in DT_REMEDIES (a KeyError, not a
     # message); C_a = 1e-7 makes the second step's limit about 1e-10 s, over 1e7 steps to t_end
     out = tmp_path / "run"
     assert main(["run", str(case_file), "--out", str(out), "--option", "acceleration_number=1e-7"]) == 1

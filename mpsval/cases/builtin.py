@@ -1,7 +1,7 @@
 """Built-in cases: the case files shipped beside this module. Each documents its sources.
 
 A built-in case is either a single file ``<name>.toml`` or, for a validation case, a folder
-``<name>/`` holding ``<name>.toml`` and a README (data sources, assumptions, resolutions; DESIGN §1).
+``<name>/`` holding ``<name>.toml`` and a README (data sources, assumptions, resolutions).
 """
 
 from __future__ import annotations

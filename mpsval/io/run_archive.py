@@ -1,5 +1,5 @@
-"""The run archive (DESIGN §4): one directory per run, written so that a crash never loses a
-completed snapshot.
+"""The run archive (layout: docs/design.md): one directory per run, written so that a crash
+never loses a completed snapshot.
 
 - ``particles.nc``: CF trajectory, dims time (unlimited) x particle, float32 snapshots (zlib 1 +
   shuffle, chunks (1, N)); ``mpsval_last_complete_snapshot`` is updated before every sync() and

@@ -35,7 +35,7 @@ from mpsval.io.provenance import global_attributes
 ENGINE = "netcdf4"
 KEY = "mpsval_task_key"
 COMPLETE = "complete"
-#: float32 for the snapshots (DESIGN §4, as in particles.nc), zlib level 1 with shuffle
+#: float32 for the snapshots, as in a run archive's particles.nc, zlib level 1 with shuffle
 _SNAPSHOT_ENCODING = {"dtype": "float32", "zlib": True, "complevel": 1, "shuffle": True}
 
 

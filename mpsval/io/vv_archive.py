@@ -1,4 +1,4 @@
-"""The V&V archive of mpsval (DESIGN §4).
+"""The V&V archive of mpsval (layout: docs/design.md).
 
 The V&V archive is one netCDF4 file whose groups are xarray Datasets: ``/convergence`` and
 ``/conservation``, ``/validation/<case>`` and ``/experiment/<case>`` (mpsval.vv.validation). Writers hand over
