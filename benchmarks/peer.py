@@ -19,9 +19,8 @@ thread count: below 1 means mpsval is cheaper. ``reports/bench/peer.csv`` has on
 mpsval row also holds its ratios against each peer at its thread count.
 
 mpsval: the 2-D Lobovsky dam break (``mpsval/cases/dam-break-lobovsky``) at dx = 5 mm (9,480
-particles, 7,200 of them fluid) with the presets cmps-hs and cmps-hs-hl-wc-asym-vp-shift
-(cmps-hs-hl-wc-asym-vp-shift), run in this process through ``benchmarks/solver.py``'s ``run()``,
-which times the ``sim.step()`` loop from the first step.
+particles, 7,200 of them fluid) with the presets cmps-hs and cmps-hs-hl-wc-asym-vp-shift, run in
+this process through ``benchmarks/solver.py``'s ``run()``, which times the ``sim.step()`` loop from the first step.
 
 The peers run in the separate virtual environment ``.venv-peer`` (``make bench-peer`` builds it
 from ``benchmarks/peer-requirements.txt``), each in a subprocess with ``OMP_NUM_THREADS`` set:
