@@ -13,6 +13,7 @@ import contextlib
 import dataclasses
 import datetime
 import hashlib
+import json
 import logging
 import shutil
 import signal
@@ -26,7 +27,7 @@ from mpsval.cases import Case
 from mpsval.cases.schema import case_to_toml, check_geometry, load_case
 from mpsval.io import run_archive as ra
 from mpsval.kernels import compiled as fk
-from mpsval.method.options import resolve
+from mpsval.method.options import MethodOptions, resolve
 from mpsval.method.schedule import OutputSchedule
 from mpsval.method.step import Simulation, SimulationError
 
@@ -106,12 +107,18 @@ def _progress_bar(t_end: float, start: float):
 
 
 def prepare(case: Case, out_dir: Path, method=None, dx=None, t_end=None, options=None) -> Case:
-    """The resolved case of a new run (refusing bad input before anything is written)."""
+    """The case of a new run as the user wrote it, with the call's method, dx, t_end and options over
+    the case's own, once it resolves (bad input is refused before anything is written). The run
+    resolves it once more into the options it records (``mpsval_options``), which a resume reads back.
+    MethodOptions given as ``method`` are kept whole, as the case's options."""
     opts, dx, t_end = resolve(case, method, dx, t_end, options)
     check_geometry(case, dx)
     _refuse_existing(out_dir)
-    preset = opts.preset_name() or (method if isinstance(method, str) else case.method)
-    return dataclasses.replace(case, dx=dx, t_end=t_end, method=preset, options=opts.to_dict())
+    if isinstance(method, MethodOptions):
+        return dataclasses.replace(case, dx=dx, t_end=t_end, method=opts.preset_name() or case.method,
+                                   options=opts.to_dict())
+    return dataclasses.replace(case, dx=dx, t_end=t_end, method=case.method if method is None else method,
+                               options={**case.options, **(options or {})})
 
 
 def _refuse_existing(out_dir: Path) -> None:
@@ -190,6 +197,8 @@ class _Resume:
     history: str
     #: checkpoints passed over, with why (logged once the run's log is open)
     skipped: list[str]
+    #: the options the run was created with, as its archive records them
+    options: MethodOptions
 
 
 def _resumable(out_dir: Path, extend_t_end: float | None) -> _Resume:
@@ -214,11 +223,16 @@ def _resumable(out_dir: Path, extend_t_end: float | None) -> _Resume:
         checkpoint, skipped = ra.newest_checkpoint(out_dir, archive["snapshots"])
     except ra.ArchiveError as error:
         raise RunError(f"cannot resume: {error}") from error
+    try:
+        options = MethodOptions(**json.loads(archive["options"]))
+    except (TypeError, ValueError) as error:
+        raise RunError(f"cannot resume: the archive's recorded options are not this version's ({error}); start a new "
+                       f"run with mpsval run {out_dir / ra.CASE} --out NEW_DIR") from error
     t_end = archive["t_end"]
     if extend_t_end is not None and extend_t_end <= t_end:
         raise RunInputError(f"--extend-t-end {extend_t_end:g} must be later than the run's t_end = {t_end:g} s")
     return _Resume(case, checkpoint, (archive["snapshots"], archive["records"]), extend_t_end or t_end,
-                   archive["history"], skipped)
+                   archive["history"], skipped, options)
 
 
 def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end: float | None = None,
@@ -254,12 +268,12 @@ def _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave,
                 lock, created) -> RunOutcome:
     if resume:
         resumed = _resumable(out_dir, extend_t_end)
-        case, t_end = resumed.case, resumed.t_end
+        case, t_end, opts = resumed.case, resumed.t_end, resumed.options
     else:
         _refuse_existing(out_dir)  # again: another process may have started it since prepare()
         t_end = case.t_end
+        opts, _, _ = resolve(case, None, None, None, None)
     on_leave = on_leave or case.on_leave
-    opts, _, _ = resolve(case, None, None, None, None)
     try:
         sim = Simulation(case, opts, case.dx, on_leave=on_leave)
         if check_memory:

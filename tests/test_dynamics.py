@@ -1,4 +1,4 @@
-"""Tests that catch wrong dynamics of the semi-implicit step (issue 10, item 3).
+"""Tests that catch wrong dynamics of the semi-implicit step.
 
 Each test says which bug it catches and where its tolerance comes from. tests/mutations.py
 applies the bugs to a copy of the repository and lists the tests that fail for each.
@@ -64,7 +64,7 @@ def test_hydrostatic_profile_of_all_fluid_particles():
     # particles and the mean of every layer one spacing high (the whole profile p(z)).
     # Measured with mps (1 thread): RMS 0.028 rho g H, worst layer 0.037 rho g H, against l0 / H = 0.05.
     # (cmps-hs, the case's own method, gives RMS 0.050-0.061 rho g H at this spacing, with
-    # per-particle errors up to 0.33 rho g H near the walls: see the issue's closing note.)
+    # per-particle errors up to 0.33 rho g H near the walls.)
     case = builtin_case("hydrostatic")  # H = 0.2 m, dx = H / 20
     depth, rho_g, dx = 0.2, case.rho * 9.81, case.dx
     sim = Simulation(case, method_options("mps"), dx)

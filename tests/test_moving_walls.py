@@ -1,4 +1,4 @@
-"""Walls with prescribed motion (issue 13): the [wall.motion] table of a case file, the kinematics
+"""Walls with prescribed motion: the [wall.motion] table of a case file, the kinematics
 of each motion type, the solver placing the wall's particles, no fluid particle getting behind a
 pushing piston, the momentum the piston gives the fluid, and a bitwise resume of a moving-wall run."""
 

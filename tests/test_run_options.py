@@ -2,15 +2,19 @@
 comes from: the rules that simulate(), the runner and the command line share."""
 
 import dataclasses
+import json
 
+import netCDF4
 import pytest
 
 from mpsval import runner
 from mpsval.cases import Case
 from mpsval.cases.geometry import Rectangle
-from mpsval.method.options import OptionError
+from mpsval.io import run_archive as ra
+from mpsval.method import options as method_options_module
+from mpsval.method.options import MethodOptions, OptionError, resolve
 from mpsval.method.simulate import simulate
-from mpsval.method.step import SimulationError, resolve
+from mpsval.method.step import Simulation, SimulationError
 
 # a block thrown sideways at 2 m/s out of a domain 5 cm wider than itself: it leaves in
 # about 0.025 s, a few dozen steps; no gravity, so nothing else happens
@@ -36,10 +40,35 @@ def test_option_errors_name_the_field():
         resolve(THROWN, "isph", None, None, None)
 
 
-def test_the_resolved_case_of_a_run_keeps_the_case_options(tmp_path):
-    resolved = runner.prepare(THROWN, tmp_path / "run", method="mps")
-    assert resolved.method == "mps" and resolved.options["beta"] == 0.9
-    assert resolved.options["gradient"] == "standard"
+def test_the_case_of_a_run_keeps_what_the_user_wrote(tmp_path):
+    # catches: a run directory whose case file holds the resolved options of this version (every
+    # field, flattened) instead of the case's own and the call's
+    prepared = runner.prepare(THROWN, tmp_path / "run", method="mps", options={"courant": 0.15})
+    assert prepared.method == "mps" and prepared.options == {"beta": 0.9, "courant": 0.15}
+    opts, _, _ = resolve(prepared, None, None, None, None)
+    assert (opts.gradient, opts.beta, opts.courant) == ("standard", 0.9, 0.15)
+
+
+def test_a_resume_runs_with_the_options_the_archive_recorded(tmp_path, monkeypatch):
+    # catches: a resume that resolves the case again (with the presets and defaults of the code at
+    # the time of the resume) instead of reading the options the run recorded when it was created
+    out = tmp_path / "run"
+    case = runner.prepare(dataclasses.replace(THROWN, on_leave="deactivate", t_end=0.01), out, method="mps")
+    runner.run(case, out)
+    with netCDF4.Dataset(out / ra.PARTICLES) as ds:
+        recorded = MethodOptions(**json.loads(ds.getncattr("mpsval_options")))
+    assert recorded.gradient == "standard" and recorded.beta == 0.9
+    monkeypatch.setitem(method_options_module.PRESETS, "mps", {"gradient": "cmps-corrected"})
+    seen = []
+    build = Simulation.__init__
+
+    def recording_init(self, case, options, *args, **kwargs):
+        seen.append(options)
+        build(self, case, options, *args, **kwargs)
+
+    monkeypatch.setattr(Simulation, "__init__", recording_init)
+    runner.run(None, out, resume=True, extend_t_end=0.02)
+    assert seen == [recorded]
 
 
 def test_simulate_follows_the_case_on_leave():

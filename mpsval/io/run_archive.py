@@ -525,7 +525,7 @@ def archive_counts(run_dir: Path) -> dict:
                 attrs = ds.__dict__
                 return {"snapshots": int(attrs[LAST_COMPLETE]), "records": int(pr.getncattr(COMPLETE_RECORDS)),
                         "t_end": float(attrs["mpsval_t_end"]), "case_sha256": attrs.get(CASE_SHA256),
-                        "history": attrs.get("history", "")}
+                        "history": attrs.get("history", ""), "options": attrs["mpsval_options"]}
         except (OSError, KeyError, ValueError) as error:
             raise ArchiveError(f"the archive in {run_dir} is unreadable ({error})") from error
 

@@ -236,7 +236,8 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
     ``reuse`` = (cache, rows): with ``amg``, the hierarchy of the cache preconditions the system,
     whose unknowns are the particles ``rows`` of the cache's particle set (and its smoother is the
     cache's). The CG's products with the matrix are scipy's: the threaded product of mps_sparse
-    was slower at 2 threads than at 1 on the PPE's sizes here (issue 15's closing note)."""
+    was slower at 2 threads than at 1 on the PPE's sizes here (benchmarks/compare.py with
+    ``--threads 2``)."""
     if solver not in SOLVERS:
         raise ValueError(f"ppe_solver = {solver!r}; choose one of {', '.join(SOLVERS)}")
     size = laplacian.shape[0]

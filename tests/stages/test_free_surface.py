@@ -154,7 +154,7 @@ def test_asymmetry_ratio_option():
 def test_sheared_interior_is_kept_by_the_count_criterion():
     # catches: a count criterion that does not keep supported particles in the PPE, and one that
     # also unflags true surface particles. A lattice sheared by x += 0.3 z and dilated by 2 % in
-    # spacing (what a deforming patch does, issue 12) has n* = 0.934 n0 < 0.97 n0 in its interior
+    # spacing (what a deforming patch does) has n* = 0.934 n0 < 0.97 n0 in its interior
     # while every interior particle keeps 12-16 neighbours (>= 0.85 N0 = 10.2); a particle of the
     # top row has lost the upper half of them (7-8). The interior is what lies 3 spacings or more
     # from every edge (full support within 2.1 l0).

@@ -1,4 +1,4 @@
-"""The error-compensating source (ECS) of Khayyer & Gotoh (2011, J. Comput. Phys. 230) (issue 12):
+"""The error-compensating source (ECS) of Khayyer & Gotoh (2011, J. Comput. Phys. 230) (mpsval.method.stages.ppe_source):
 the kernel against its twin, its coefficients vanishing at rest, the signs derived in
 mpsval.kernels.compiled.error_compensating_source on states whose answer is known, the option and
 its place in the step."""

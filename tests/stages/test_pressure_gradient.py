@@ -1,4 +1,4 @@
-"""The gradient correction (GC) of Khayyer & Gotoh (2011) and the difference gradient (issue 12):
+"""The gradient correction (GC) of Khayyer & Gotoh (2011) and the difference gradient (mpsval.method.stages.pressure_gradient):
 the kernels against their twins, exactness for linear fields, the lattice, the fallback, the
 momentum it costs, its convergence order, and a step of the solver with it."""
 

@@ -1,4 +1,4 @@
-"""Free-surface stabilisation by space potential particles (issue 12, item 3; after Tsuruta et al.
+"""Free-surface stabilisation by space potential particles (mpsval.method.stages.surface_stabilisation; after Tsuruta et al.
 2015, form derived in fortran/mps_free_surface_stabilisation.f90): the kernels against their twins,
 the exact identity with the atmosphere's particles present, which particles get the term, its sign
 at a still surface, and a still-tank run with the option on."""

@@ -1,4 +1,4 @@
-"""Free-surface stabilisation by virtual surface particles (issue 12, item 3; after Shibata et al.
+"""Free-surface stabilisation by virtual surface particles (mpsval.method.stages.surface_stabilisation; after Shibata et al.
 2015, form derived in fortran/mps_virtual_surface.f90): the kernels against their twins and hand
 lattice sums, the completed matrix rows and number density on a regular lattice, the repulsion of a
 surface pair that closes in, and the still tank with the option on."""

@@ -1,4 +1,4 @@
-"""The time-step rules of issue 15: the flow rule's start-up and growth limit, the acceleration
+"""The time-step rules (mpsval.method.stages.time_step): the flow rule's start-up and growth limit, the acceleration
 limit, and a restart that keeps both (options time_step_speed and acceleration_number)."""
 
 import numpy as np
