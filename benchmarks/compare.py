@@ -27,8 +27,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PHASES = ("neighbours", "operators", "ppe_assembly", "ppe_solve", "python")
 
-#: run by each interpreter; uses only the API both sides share
-MEASURE = """
+#: the start of every script run on either side: the baseline's mpsval when MPSVAL_BASELINE_SITE names it
+IMPORT_SIDE = """
 import json, os, sys, time
 baseline = os.environ.get("MPSVAL_BASELINE_SITE")
 if baseline:
@@ -37,6 +37,10 @@ if baseline:
     sys.path.insert(0, baseline)
 import mpsval
 assert (os.path.dirname(mpsval.__file__) == os.path.join(baseline, "mpsval")) if baseline else True, mpsval.__file__
+"""
+
+#: run by each interpreter; uses only the API both sides share
+MEASURE = IMPORT_SIDE + """
 from mpsval.cases.builtin import builtin_case
 try:
     from mpsval.kernels import compiled as fk
@@ -81,7 +85,9 @@ def install_baseline(rev: str) -> Path:
     return site
 
 
-def measure(site: Path | None, steps: int, overrides: dict, preset: str = "cmps-hs", threads: int = 1) -> dict:
+def run_side(site: Path | None, script: str, args: list[str], threads: int = 1):
+    """The JSON that ``script`` prints last, run with ``args`` in a fresh interpreter on one side: the
+    baseline installed at ``site``, or the working tree (None)."""
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
     env.setdefault("OMP_WAIT_POLICY", "passive")
     if site is not None:
@@ -90,12 +96,15 @@ def measure(site: Path | None, steps: int, overrides: dict, preset: str = "cmps-
     else:
         env.pop("MPSVAL_BASELINE_SITE", None)
         cwd = ROOT
-    done = subprocess.run([sys.executable, "-c", MEASURE, str(steps), json.dumps(overrides), preset, str(threads)],
-                          env=env, cwd=cwd,
-                          capture_output=True, text=True, check=False)
+    done = subprocess.run([sys.executable, "-c", script, *args], env=env, cwd=cwd, capture_output=True, text=True,
+                          check=False)
     if done.returncode != 0:
-        raise RuntimeError(f"measurement failed ({'baseline' if site else 'working tree'}):\n{done.stderr}")
+        raise RuntimeError(f"{args[0]} failed ({'baseline' if site else 'working tree'}):\n{done.stderr}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def measure(site: Path | None, steps: int, overrides: dict, preset: str = "cmps-hs", threads: int = 1) -> dict:
+    return run_side(site, MEASURE, [str(steps), json.dumps(overrides), preset, str(threads)], threads)
 
 
 def main() -> None:

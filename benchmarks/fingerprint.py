@@ -17,23 +17,14 @@ status is 1 if any line differs.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import sys
 
-from compare import ROOT, install_baseline
+from compare import IMPORT_SIDE, install_baseline, run_side
 
-#: run by each interpreter: the baseline's site first when it is the baseline (as compare.py does)
-FINGERPRINT = """
-import hashlib, json, os, sys
-baseline = os.environ.get("MPSVAL_BASELINE_SITE")
-if baseline:
-    sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith("_mpsval_editable")]
-    sys.path.insert(0, baseline)
+#: run by each interpreter, on the side compare.IMPORT_SIDE picks
+FINGERPRINT = IMPORT_SIDE + """
+import hashlib
 import numpy as np
-import mpsval
-assert (os.path.dirname(mpsval.__file__) == os.path.join(baseline, "mpsval")) if baseline else True, mpsval.__file__
 what, steps = sys.argv[1], int(sys.argv[2])
 
 def sha1(*arrays):
@@ -69,17 +60,7 @@ else:
 
 
 def fingerprint(site, what: str, steps: int) -> dict | list:
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    env.setdefault("OMP_WAIT_POLICY", "passive")
-    if site is not None:
-        env["MPSVAL_BASELINE_SITE"] = str(site)
-    else:
-        env.pop("MPSVAL_BASELINE_SITE", None)
-    done = subprocess.run([sys.executable, "-c", FINGERPRINT, what, str(steps)], env=env,
-                          cwd=site if site is not None else ROOT, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"{what} failed ({'baseline' if site else 'working tree'}):\n{done.stderr}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return run_side(site, FINGERPRINT, [what, str(steps)])
 
 
 def main() -> None:
