@@ -78,7 +78,9 @@ def test_edited_case_is_refused_on_resume_with_how_to_start_anew(case_file, tmp_
     assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.03"]) == 0
     archive = (out / ra.PARTICLES).read_bytes(), (out / ra.PROBES).read_bytes()
     case = out / ra.CASE
-    case.write_text(case.read_text().replace("courant = 0.2", "courant = 0.1"))
+    written = case.read_text()
+    case.write_text(written.replace("[options]\n", "[options]\ncourant = 0.1\n"))
+    assert case.read_text() != written
     assert main(["run", "--resume", "--out", str(out), "--extend-t-end", "0.05"]) == 2
     line = one_line(capsys)
     assert "case.toml changed since the run was created" in line and f"mpsval run {case} --out NEW_DIR" in line
