@@ -181,7 +181,7 @@ def test_measure_takes_the_crest_strip_the_water_at_the_wall_and_the_trapped_air
     pos = np.array([[x_wall - 0.15, 0.20], [x_wall - 0.30, 0.22], [x_wall - 0.10, 0.60], [x_wall - 0.35, 0.40],
                     [x_wall - 0.01, 0.11], [x_wall - 0.02, 0.30]])
     sim = SimpleNamespace(time=1.1, inactive=np.zeros(len(pos), dtype=bool), particles=SimpleNamespace(pos=pos))
-    measure = validation._ft_measure(case, dx)
+    measure = validation.SPECS[NAME].measure(case, dx)
     assert measure(sim) == (1.1, pytest.approx(0.22 + 0.5 * dx), pytest.approx(0.11 + 0.5 * dx), 0.0)
     sim.inactive[1] = True                                       # a frozen particle does not count
     assert measure(sim)[1] == pytest.approx(0.20 + 0.5 * dx)

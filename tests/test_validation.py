@@ -12,6 +12,7 @@ from mpsval import cli
 from mpsval.cases.builtin import builtin_case, builtin_folder, builtin_names
 from mpsval.io.vv_archive import read_vv_archive, write_vv_archive
 from mpsval.vv import campaign, reference_data, validation
+from mpsval.vv.validation import hu_kashiwagi
 
 pytestmark = pytest.mark.validation
 
@@ -143,11 +144,11 @@ def test_checks_and_noise_ranks():
     assert validation.check_of(rule, math.nan, 0.348) == validation.MISSED
     assert validation.check_of(rule, 0.35, math.nan) == validation.NO_REFERENCE
     assert validation.check_of(validation.Rule("s", "r", "src"), 0.35, 0.3) == validation.REPORTED
-    ranks = validation._rank_rows({"mps": {"hf_rms": 0.3}, "cmps": {"hf_rms": 0.2}, "cmps-hs": {"hf_rms": 0.1},
-                                   "cmps-sbv": {"hf_rms": 0.0}}, "hf_rms", "hf_rms_rank")
+    ranks = hu_kashiwagi.rank_rows({"mps": {"hf_rms": 0.3}, "cmps": {"hf_rms": 0.2}, "cmps-hs": {"hf_rms": 0.1},
+                                    "cmps-sbv": {"hf_rms": 0.0}}, "hf_rms", "hf_rms_rank")
     assert {p: (s, e) for p, _, s, e in ranks} == {"cmps-hs": (1.0, 1.0), "cmps": (2.0, 2.0), "mps": (3.0, 3.0)}
-    ranks = validation._rank_rows({"mps": {"hf_rms": 0.1}, "cmps": {"hf_rms": 0.2}, "cmps-hs": {"hf_rms": 0.3}},
-                                  "hf_rms", "hf_rms_rank")
+    ranks = hu_kashiwagi.rank_rows({"mps": {"hf_rms": 0.1}, "cmps": {"hf_rms": 0.2}, "cmps-hs": {"hf_rms": 0.3}},
+                                   "hf_rms", "hf_rms_rank")
     assert {p: s for p, _, s, _ in ranks} == {"mps": 1.0, "cmps": 2.0, "cmps-hs": 3.0}
 
 

@@ -1,0 +1,150 @@
+"""What a validation case declares: its metric rules and targets, the rows it computes, what the
+report plots of it, and the ``/experiment/<case>`` dataset of the reference series it uses.
+
+Every case module (:mod:`.hu_kashiwagi`, :mod:`.lobovsky`, :mod:`.surge_front`,
+:mod:`.hydrostatic`, :mod:`.flip_through`) builds one :class:`CaseSpec` from these parts;
+:mod:`.rows` turns the specs' rows into the archive groups.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from mpsval.cases import Case
+from mpsval.vv import reference_data as ref
+
+GRAVITY = 9.81
+#: check flag values of a metric row
+NO_REFERENCE, REPORTED, MISSED, MET = -2, -1, 0, 1
+CHECK_MEANINGS = "no_reference_series reported missed met"
+#: the 10 ms window of the smoothed peak and of the high-frequency RMS (issue 12)
+SMOOTHING = 0.010
+
+
+# --- metric rows ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Rule:
+    """A metric's definition: unit, rule text, where the reference comes from, and its target
+    (a test on the error, or None for a reported metric)."""
+
+    unit: str
+    text: str
+    source: str
+    target: Callable[[float, float], bool] | None = None
+
+
+@dataclass
+class Row:
+    metric: str
+    simulated: float
+    reference: float
+    gated: bool = False
+
+
+def check_of(rule: Rule, simulated: float, reference: float) -> int:
+    if not math.isfinite(reference):
+        return NO_REFERENCE
+    if rule.target is None:
+        return REPORTED
+    return MET if math.isfinite(simulated) and rule.target(simulated, reference) else MISSED
+
+
+def within(tolerance: float) -> Callable[[float, float], bool]:
+    return lambda s, r: abs(s - r) <= tolerance
+
+
+def within_fraction(fraction: float) -> Callable[[float, float], bool]:
+    return lambda s, r: abs(s - r) <= fraction * abs(r)
+
+
+def at_most(bound: float) -> Callable[[float, float], bool]:
+    return lambda s, r: s <= bound
+
+
+def equal(s: float, r: float) -> bool:
+    return s == r
+
+
+# --- the cases ------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class History:
+    """What the report plots of a case: the pressure history at ``gauges`` as p/(rho g depth)
+    (depth None: the top of the case's fluid) against t * time_scale, with the experiment's series
+    of the same name overlaid when ``overlay``, and particle snapshots at ``instants``."""
+
+    gauges: tuple[str, ...]
+    depth: float | None
+    time_scale: float = 1.0
+    time_label: str = "t (s)"
+    overlay: bool = False
+    #: the key instants (s) at which the report shows snapshots (the nearest ones the run kept)
+    instants: tuple[float, ...] = ()
+
+
+@dataclass
+class CaseSpec:
+    """A validation case: its rules, what to record per step, how to compute its rows, and the
+    reference series it uses (the /experiment group)."""
+
+    name: str
+    rules: dict[str, Rule]
+    measure: Callable[[Case, float], Callable | None]
+    rows: Callable[..., list[Row]]
+    experiment: Callable[[Path | None], tuple[dict, xr.Dataset]]
+    history: History
+    ranked: Callable[[dict], list[tuple[str, str, float, float]]] | None = None
+    note: str = ""
+    #: metrics of the three-grid study (issue 14), when the profile runs three resolutions or more
+    gci_metrics: tuple[str, ...] = ()
+
+
+def fluid_indices(sim) -> np.ndarray:
+    """The particles of ``sim`` that are fluid still in the flow."""
+    return np.flatnonzero(~sim.inactive)
+
+
+def fluid_top(case: Case) -> float:
+    """The highest z of the case's fluid at the start (m)."""
+    return max(shape.bounds()[3] for shape in case.fluid)
+
+
+# --- experiment datasets ------------------------------------------------------------------------------
+
+def variable_name(text: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in text).strip("_")
+
+
+def experiment_dataset(series: dict[str, ref.ReferenceSeries], summary: str) -> xr.Dataset:
+    """One pair of variables per series (``<name>_x``, ``<name>_y`` over ``<name>_sample``), with
+    the series' header lines as attributes."""
+    data = {}
+    for key, s in series.items():
+        name = variable_name(key)
+        attrs = {k: str(v) for k, v in s.meta.items()}
+        attrs["file"] = str(s.path)
+        data[f"{name}_x"] = (f"{name}_sample", s.x, {"long_name": s.names[0], "units": s.units[0], **attrs})
+        data[f"{name}_y"] = (f"{name}_sample", s.y, {"long_name": s.names[1], "units": s.units[1], **attrs})
+    return xr.Dataset(data, attrs={"summary": summary, "status": "reference series present"})
+
+
+def missing_dataset(reason: str) -> xr.Dataset:
+    return xr.Dataset(attrs={"status": "no reference series", "reason": reason})
+
+
+def read_reference(directory: Path | None, read: Callable[[Path], object]) -> tuple[object, xr.Dataset | None]:
+    """(``read(directory)``, None), or (None, the dataset that says why there is no reference
+    series) when there is no data directory or its series cannot be read."""
+    if directory is None:
+        return None, missing_dataset("no reference series: no data directory (--data-dir / $MPSVAL_DATA)")
+    try:
+        return read(directory), None
+    except (FileNotFoundError, OSError, ValueError) as error:
+        return None, missing_dataset(f"no reference series: {error}")
