@@ -24,13 +24,16 @@ A task archive is one run's netCDF file (coords ``time``, ``gauge``, ``snapshot_
 attributes ``history_gauges``, ``pressure_scale``, ``pressure_label``, ``time_scale``,
 ``time_label`` and ``overlay_<gauge>`` (prefix of the experiment series in ``/experiment/<case>``).
 A missing, unreadable or failed run is written as text, never as an error.
+
+The verification sections (findings, operator verification, momentum conservation) are built in
+:mod:`mpsval.vv.report_verification`, the blocks rendered by :mod:`mpsval.vv.report_document` and
+the figures drawn by :mod:`mpsval.vv.report_plots`.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +42,24 @@ import xarray as xr
 from mpsval.io.vv_archive import read_vv_archive
 from mpsval.vv import report_plots as plots
 from mpsval.vv.gci import CLASSES as GCI_CLASSES
-from mpsval.vv.report_document import Bullets, Cell, Document, Figure, Heading, Table, Text, html_page, markdown
+from mpsval.vv.report_document import (
+    PLOT_DIR,
+    Bullets,
+    Cell,
+    Document,
+    Figure,
+    Heading,
+    Table,
+    Text,
+    format_number,
+    html_page,
+    markdown,
+)
+from mpsval.vv.report_verification import findings, momentum_conservation, operator_verification
 
 HTML_NAME = "index.html"
 MARKDOWN_NAME = "report.md"
-PLOT_DIR = "plots"
 MATRIX_ID = "summary-matrix"
-CHECK_TEXT = {-1: "—", 0: "**MISS**", 1: "pass"}
 #: validation check flags (mpsval.vv.validation: NO_REFERENCE, REPORTED, MISSED, MET); the report
 #: does not import the validation module, which runs the method
 NO_REFERENCE, REPORTED, MISSED, MET = -2, -1, 0, 1
@@ -86,15 +100,15 @@ def build(tree: xr.DataTree, out: Path, archive_name: str) -> list:
     blocks += _summary(conv, validation)
     blocks += _provenance(tree.attrs, archive_name, validation)
     if conv is not None:
-        blocks += _findings(conv)
+        blocks += findings(conv)
     # the case results before the long operator tables
     blocks += _validation(tree, validation, out)
     blocks += _solution_verification(tree)
     blocks += _pressure_quality(validation)
     if conv is not None:
-        blocks += _operators(conv, out)
+        blocks += operator_verification(conv, out)
     if cons is not None:
-        blocks += _conservation(cons, out)
+        blocks += momentum_conservation(cons, out)
     return blocks
 
 
@@ -102,10 +116,6 @@ def _groups(tree: xr.DataTree, name: str) -> dict[str, xr.Dataset]:
     if name not in tree:
         return {}
     return {case: node.to_dataset() for case, node in sorted(tree[name].children.items())}
-
-
-def _number(value: float, spec: str) -> str:
-    return "—" if not np.isfinite(value) else format(value, spec)
 
 
 def _run_status(ds: xr.Dataset, preset, dx) -> str:
@@ -148,9 +158,9 @@ def _validation_cell(ds: xr.Dataset, k: int, m: int, r: int) -> Cell:
     flag = int(ds.check.values[k, m, r])
     sim, ref = float(ds.simulated.values[k, m, r]), float(ds.reference.values[k, m, r])
     if flag == NO_REFERENCE:
-        text = f"no reference ({_number(sim, '.3g')})"
+        text = f"no reference ({format_number(sim, '.3g')})"
     else:
-        text = f"{VALIDATION_TEXT[flag].strip('*').lower()} {_number(sim, '.3g')} (ref {_number(ref, '.3g')})"
+        text = f"{VALIDATION_TEXT[flag].strip('*').lower()} {format_number(sim, '.3g')} (ref {format_number(ref, '.3g')})"
     if not int(ds.gated.values[k, m, r]):
         return Cell(text + ", not gated", "reported")
     return Cell(text, VALIDATION_STATUS[flag] or "reported")
@@ -249,7 +259,7 @@ def _provenance(attrs: dict, archive_name: str, validation: dict[str, xr.Dataset
                 seconds = float(ds.wall_seconds.sel(preset=preset, resolution=dx))
                 total += seconds if math.isfinite(seconds) else 0.0
                 rows.append([case, str(preset), f"{float(dx):g}", str(int(ds.steps.sel(preset=preset, resolution=dx))),
-                             _number(seconds, ".1f"), _status_cell(_run_status(ds, preset, dx))])
+                             format_number(seconds, ".1f"), _status_cell(_run_status(ds, preset, dx))])
     if rows:
         blocks += [Heading(3, "Runs"), Text(f"Wall time of every validation run ({len(rows)} runs, {total:.0f} s in "
                                             "all):"),
@@ -259,203 +269,6 @@ def _provenance(attrs: dict, archive_name: str, validation: dict[str, xr.Dataset
 
 def _status_cell(status: str) -> Cell:
     return Cell(_one_line(status), "failed" if status.startswith(FAILED_PREFIX) else "")
-
-
-# --- findings on the printed formulas -------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Finding:
-    """A printed formula of Gotoh & Khayyer (2008) whose lattice consistency ratio is not 1: the
-    registry operator that implements it as printed, the variant added, and the factor that turns
-    the operator's ratio into the formula's (Eq. 26 is +rho/(n0 dt) Dn/Dt of Eq. 25, where the
-    linearisation of Eq. 10 gives -rho/(n0 dt) Dn/Dt, so its ratio is minus that of Eq. 25)."""
-
-    equation: str
-    formula: str
-    printed: str
-    variant: str
-    factor: float = 1.0
-    explanation: str = ""
-
-
-FINDINGS = (
-    Finding("Eq. 14", "CMPS pressure gradient", "gradient_cmps", "gradient_cmps_corrected"),
-    Finding("Eq. 18", "SBV viscous term (kernel derivative)", "viscous_sbv", "viscous_sbv_normalised"),
-    Finding("Eq. 25", "Dn/Dt of the HS source against -n0 div u", "number_density_rate",
-            "number_density_rate_normalised"),
-    Finding("Eq. 26", "HS PPE source rho/(n0 dt) Dn/Dt against the linearised Eq. 10", "number_density_rate",
-            "number_density_rate_normalised", -1.0,
-            "printed: +rho/(n0 dt) Dn/Dt, the linearisation of Eq. 10: -rho/(n0 dt) Dn/Dt; the ratio is minus "
-            "that of Eq. 25 (compression gives suction). The variant `ppe_source = hs-normalised` takes the "
-            "physical sign and the normalised Dn/Dt (ratio of `number_density_rate_normalised`)."),
-)
-
-
-def _ratio_text(conv: xr.Dataset, op: str, dim, re, factor: float) -> str:
-    """The consistency ratio of ``op`` (times ``factor``), a range when it has several fields."""
-    checks = [c for c, o in zip(conv.consistency_check.values, conv.check_operator.values, strict=True) if o == op]
-    if not checks:
-        return "not in this archive"
-    values = factor * conv.consistency_ratio.sel(space_dim=dim, re_over_l0=re, consistency_check=checks).values
-    exact = float(conv.attrs.get("exact_ratio_tolerance", 1e-10))
-    values = np.where(abs(values) <= exact, 0.0, values)
-    low, high = float(np.min(values)), float(np.max(values))
-    return f"{low:.4g}" if abs(high - low) <= exact else f"{low:.4g} … {high:.4g}"
-
-
-def _findings(conv: xr.Dataset) -> list:
-    known = set(conv.operator.values)
-    settings = [(d, r) for d in conv.space_dim.values for r in conv.re_over_l0.values]
-    header = ["equation", "formula", "form", "operator"] + [f"{plots.dim_label(d)} re/l0={r:g}" for d, r in settings]
-    rows, notes = [], []
-    for f in FINDINGS:
-        for form, op, factor in (("as printed", f.printed, f.factor), ("variant", f.variant, 1.0)):
-            option = str(conv.option.sel(operator=op).item()) if op in known else "—"
-            rows.append([f.equation, f.formula, form, f"`{op}` ({option})"]
-                        + [_ratio_text(conv, op, d, r, factor) for d, r in settings])
-        note = f.explanation or (str(conv.note.sel(operator=f.printed).item()) if f.printed in known else "")
-        notes.append(f"{f.equation} ({f.formula}): {note}")
-    return [Heading(2, "Findings on the printed formulas"),
-            Text("Lattice consistency ratios (discrete / exact on the interior of the regular lattice for a polynomial "
-                 "field; 1 = consistent) of the formulas of Gotoh & Khayyer (2008) as printed and of the variant added "
-                 "for each; a range spans the fields of the check. From `/convergence` (`consistency_ratio`)."),
-            Table(header, rows), Bullets(notes)]
-
-
-# --- operator verification ------------------------------------------------------------------------------
-
-def _gates(conv: xr.Dataset) -> list:
-    checks = conv.order_check
-    passed, missed = int((checks == 1).sum()), int((checks == 0).sum())
-    blocks = [Heading(3, "Order checks"),
-              Text(f"{passed + missed} gated cases (regular lattice): {passed} pass, {missed} miss. A case passes when "
-                   "both observed orders (L2 and L-infinity, least squares over the three finest levels) lie in the "
-                   "accepted range. Rules:"),
-              Bullets(list(dict.fromkeys(str(r) for r in conv.order_rule.values.ravel())))]
-    if missed:
-        misses = []
-        for index in zip(*np.nonzero(checks.values == 0), strict=False):
-            case = checks[index]
-            dim, op, distribution, re = (case[c].item() for c in ("space_dim", "operator", "distribution", "re_over_l0"))
-            sel = {"space_dim": dim, "operator": op, "distribution": distribution, "re_over_l0": re}
-            misses.append(f"`{op}` ({conv.option.sel(operator=op).item()}), {plots.dim_label(dim)}, {distribution}, "
-                          f"re/l0 = {re:g}: order L2 {_number(conv.observed_order_l2.sel(sel).item(), '.3f')}, "
-                          f"L-inf {_number(conv.observed_order_linf.sel(sel).item(), '.3f')}; accepted "
-                          f"{conv.order_min.sel(operator=op, distribution=distribution).item():g} to "
-                          f"{conv.order_max.sel(operator=op, distribution=distribution).item():g}")
-        blocks += [Text("Misses:"), Bullets(misses)]
-    return blocks
-
-
-def _ratio_cell(ratio: float, residual: float, exact: float) -> str:
-    """A consistency ratio as text; ``exact`` is the archive's tolerance for "exact"."""
-    if abs(ratio - 1.0) <= exact and residual <= exact:
-        text = "1 (exact)"
-    elif abs(ratio) <= exact:
-        text = "0 (round-off)"
-    else:
-        text = f"{ratio:.4f}"
-    return text if residual <= exact else f"{text} ± {residual:.3f}"
-
-
-def _ratio_rows(conv: xr.Dataset, ratio: str, residual: str) -> list[list[str]]:
-    exact = float(conv.attrs["exact_ratio_tolerance"])
-    rows = []
-    for check in conv.consistency_check.values:
-        cells = [_ratio_cell(conv[ratio].sel(space_dim=d, consistency_check=check, re_over_l0=r).item(),
-                             conv[residual].sel(space_dim=d, consistency_check=check, re_over_l0=r).item(), exact)
-                 for d in conv.space_dim.values for r in conv.re_over_l0.values]
-        rows.append([f"`{conv.check_operator.sel(consistency_check=check).item()}`",
-                     str(conv.check_field.sel(consistency_check=check).item())] + cells)
-    return rows
-
-
-def _consistency(conv: xr.Dataset) -> list:
-    header = ["operator", "field"] + [f"{plots.dim_label(d)} re/l0={r:g}" for d in conv.space_dim.values
-                                      for r in conv.re_over_l0.values]
-    exact = float(conv.attrs["exact_ratio_tolerance"])
-    inexact = abs(conv.consistency_ratio - 1.0) > exact
-    notes = [f"`{op}` ({conv.option.sel(operator=op).item()}): {conv.note.sel(operator=op).item()}"
-             for op in conv.operator.values if bool((inexact & (conv.check_operator == op)).any())]
-    differs = (abs(conv.rounded_consistency_ratio - conv.consistency_ratio) > exact) | \
-              (conv.rounded_consistency_residual > exact + conv.consistency_residual)
-    rounded = [row for row, check in zip(_ratio_rows(conv, "rounded_consistency_ratio", "rounded_consistency_residual"),
-                                         conv.consistency_check.values, strict=False)
-               if bool(differs.sel(consistency_check=check).any())]
-    return [Heading(3, "Consistency ratios (regular lattice)"),
-            Text("discrete / exact on the interior of the regular lattice for polynomial fields (least-squares "
-                 "factor; `± x` is the relative residual that no scalar factor explains). Exact values: gradient "
-                 "of the linear scalar, Laplacian of the quadratic scalar, -n0 div u of the linear velocity for "
-                 "Dn/Dt, div(2 nu S) of the quadratic velocities for the viscous terms (nu lap u when solenoidal)."),
-            Table(header, _ratio_rows(conv, "consistency_ratio", "consistency_residual")),
-            Heading(4, "Operators whose ratio is not 1, and what was done"), Bullets(notes),
-            Heading(4, "Positions that are not binary fractions"),
-            Text("The same ratios on a lattice whose spacing is not a binary fraction (unit box): neighbours at "
-                 "exactly r = re (re/l0 = 4) then enter or not by round-off. Rows that differ from the table above:"),
-            Table(header, rounded) if rounded else Text("none.")]
-
-
-def _convergence(conv: xr.Dataset, out: Path) -> list:
-    blocks = [Heading(3, "Convergence"),
-              Text(f"Relative errors over interior particles (farther than {conv.attrs.get('edge_margin')} from the "
-                   f"faces of the box {conv.attrs.get('box')}), refinement at fixed re/l0. Distributions skipped: "
-                   f"{conv.attrs.get('distributions_skipped')}.")]
-    for op in conv.operator.values:
-        one = conv.sel(operator=op)
-        figure = plots.plot_convergence(conv, op, out / PLOT_DIR / f"convergence_{op}.png")
-        blocks += [Heading(4, f"`{op}`: {one.option.item()}, {one.equation.item()}"), Text(f"Field: {one.field.item()}."),
-                   Figure(f"{PLOT_DIR}/{figure.name}", f"{op}: L2 error against l0 with order-1 and order-2 guides")]
-        for dim in conv.space_dim.values:
-            header = ["dim", "distribution", "re/l0"] + [f"L2 N={n}" for n in one.per_side.sel(space_dim=dim).values] \
-                + ["L-inf finest", "order L2", "order L-inf", "expected", "accepted", "check"]
-            rows = []
-            for distribution in conv.distribution.values:
-                for re in conv.re_over_l0.values:
-                    case = one.sel(space_dim=dim, distribution=distribution, re_over_l0=re)
-                    low, high = case.order_min.item(), case.order_max.item()
-                    accepted = "—" if math.isnan(low) else f"{low:g}–{high:g}"
-                    flag = int(case.order_check.item())
-                    rows.append([plots.dim_label(dim), str(distribution), f"{re:g}"]
-                                + [_number(e, ".2e") for e in case.error_l2.values]
-                                + [_number(case.error_linf.values[-1], ".2e"),
-                                   _number(case.observed_order_l2.item(), ".2f"),
-                                   _number(case.observed_order_linf.item(), ".2f"),
-                                   _number(case.expected_order.item(), ".0f"), accepted,
-                                   Cell(CHECK_TEXT[flag], {1: "met", 0: "missed"}.get(flag, ""))])
-            blocks.append(Table(header, rows))
-    return blocks
-
-
-def _operators(conv: xr.Dataset, out: Path) -> list:
-    return [Heading(2, "Operator verification")] + _gates(conv) + _consistency(conv) + _convergence(conv, out)
-
-
-# --- conservation ---------------------------------------------------------------------------------------
-
-def _conservation(cons: xr.Dataset, out: Path) -> list:
-    bound = float(cons.conserved_bound)
-    rows = []
-    for dim in cons.space_dim.values:
-        for method in cons.method.values:
-            one = cons.sel({"space_dim": dim, "method": method})
-            pairs = ("antisymmetric" if one.pairs_antisymmetric.item() else "not antisymmetric") + \
-                    (", radial" if one.pairs_radial.item() else "")
-            extra = str(one.with_options.item()) if "with_options" in one else ""
-            cells = []
-            for value in (one.pairwise_linear_momentum.item(), one.pairwise_angular_momentum.item()):
-                conserved = value <= bound
-                cells.append(Cell(f"{value:.2e} ({'conserved' if conserved else 'not conserved'})",
-                                  "" if conserved else "reported"))
-            rows.append([plots.dim_label(dim), f"{one.concern.item()} = {one.option_value.item()}" + (f", {extra}" if extra else ""),
-                         str(int(one.particles.item())), *cells, pairs])
-    figure = plots.plot_momentum(cons, out / PLOT_DIR / "momentum.png")
-    return [Heading(2, "Momentum conservation"),
-            Text(f"|sum F_i| / sum |F_i| and |sum r_i x F_i| / sum |r_i| |F_i| on a random cloud "
-                 f"({cons.attrs.get('cloud')}), re/l0 = {cons.attrs.get('re_over_l0')}; conserved means <= {bound:g}. "
-                 "The standard gradient is the negative control."),
-            Table(["dim", "method", "particles", "linear", "angular", "pair forces"], rows),
-            Figure(f"{PLOT_DIR}/{figure.name}", "pairwise momentum sums of every method (exact zeros drawn at the "
-                   "left edge), dashed: the conserved bound")]
 
 
 # --- validation -----------------------------------------------------------------------------------------
@@ -566,10 +379,10 @@ def _metric_cell(ds: xr.Dataset, k: int, m: int, r: int) -> Cell:
     if status.startswith(FAILED_PREFIX):
         return Cell(f"run {_one_line(status)}", "failed")
     flag = int(ds.check.values[k, m, r])
-    text = _number(float(ds.simulated.values[k, m, r]), ".4g")
+    text = format_number(float(ds.simulated.values[k, m, r]), ".4g")
     if flag != NO_REFERENCE:
-        text += (f" vs {_number(float(ds.reference.values[k, m, r]), '.4g')} "
-                 f"({_number(float(ds.error.values[k, m, r]), '+.3g')})")
+        text += (f" vs {format_number(float(ds.reference.values[k, m, r]), '.4g')} "
+                 f"({format_number(float(ds.error.values[k, m, r]), '+.3g')})")
     text += f": {VALIDATION_TEXT[flag]}" + (" [gated]" if int(ds.gated.values[k, m, r]) else "")
     return Cell(text, VALIDATION_STATUS[flag])
 
@@ -606,7 +419,7 @@ def _validation(tree: xr.DataTree, validation: dict[str, xr.Dataset], out: Path)
             if facts:
                 blocks.append(Bullets(facts))
         runs = [[str(p), f"{float(r):g}", str(int(ds.steps.sel(preset=p, resolution=r))),
-                 _number(float(ds.wall_seconds.sel(preset=p, resolution=r)), ".1f"), _status_cell(_run_status(ds, p, r))]
+                 format_number(float(ds.wall_seconds.sel(preset=p, resolution=r)), ".1f"), _status_cell(_run_status(ds, p, r))]
                 for r in ds.resolution.values for p in ds.preset.values]
         blocks += _check_matrix(case, ds)
         blocks.append(Table(["preset", "dx (m)", "steps", "wall (s)", "status"], runs))
@@ -632,11 +445,11 @@ def _gci_row(ds: xr.Dataset, preset, quantity) -> list:
     unsettled = "" if int(value("order_converged")) or kind in ("divergent", "converged") else \
         ", order iteration did not settle"
     return [str(preset) if preset is not None else "—", f"`{quantity}`", str(value("quantity_units")),
-            " / ".join(_number(float(value(h)), ".4g") for h in ("h1", "h2", "h3")),
-            *(_number(float(value(n)), ".4g") for n in ("phi1", "phi2", "phi3", "convergence_ratio")),
-            Cell(kind + unsettled, status), _number(float(value("observed_order")), ".3g"),
-            _number(float(value("phi_ext21")), ".4g"), _number(100 * float(value("e_a21")), ".3g"),
-            _number(100 * float(value("gci_fine21")), ".3g")]
+            " / ".join(format_number(float(value(h)), ".4g") for h in ("h1", "h2", "h3")),
+            *(format_number(float(value(n)), ".4g") for n in ("phi1", "phi2", "phi3", "convergence_ratio")),
+            Cell(kind + unsettled, status), format_number(float(value("observed_order")), ".3g"),
+            format_number(float(value("phi_ext21")), ".4g"), format_number(100 * float(value("e_a21")), ".3g"),
+            format_number(100 * float(value("gci_fine21")), ".3g")]
 
 
 def _solution_verification(tree: xr.DataTree) -> list:
@@ -681,9 +494,9 @@ def _pressure_quality(validation: dict[str, xr.Dataset]) -> list:
                         cells.append(Cell("run failed", "failed"))
                         continue
                     flag = int(ds.check.values[k, m, r])
-                    text = _number(float(ds.simulated.values[k, m, r]), ".4g")
+                    text = format_number(float(ds.simulated.values[k, m, r]), ".4g")
                     if flag in (MET, MISSED):
-                        text += f" (expected {_number(float(ds.reference.values[k, m, r]), '.4g')})"
+                        text += f" (expected {format_number(float(ds.reference.values[k, m, r]), '.4g')})"
                     cells.append(Cell(text, VALIDATION_STATUS[flag] if flag in (MET, MISSED) else ""))
                 rows.append([f"`{ds.metric.values[k]}`", f"{float(dx):g}", str(ds.unit.values[k]), *cells])
         blocks += [Heading(3, case), Table(["metric", "dx (m)", "unit", *map(str, ds.preset.values)], rows)]

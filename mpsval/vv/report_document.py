@@ -14,6 +14,8 @@ import html
 import re
 from dataclasses import dataclass, field
 
+import numpy as np
+
 #: cell statuses: met target, missed target, no reference series (never a pass), failed run,
 #: no target (reported)
 STATUSES = ("met", "missed", "noref", "failed", "reported")
@@ -57,6 +59,10 @@ class Table:
     matrix: bool = False
 
 
+#: the folder of the report's figures, in the report's directory
+PLOT_DIR = "plots"
+
+
 @dataclass(frozen=True)
 class Figure:
     """A PNG beside the report, ``path`` relative to the report's directory."""
@@ -69,6 +75,11 @@ class Figure:
 class Document:
     title: str
     blocks: list = field(default_factory=list)
+
+
+def format_number(value: float, spec: str) -> str:
+    """``value`` in the format ``spec``; a dash for NaN or infinity (a value the archive lacks)."""
+    return "—" if not np.isfinite(value) else format(value, spec)
 
 
 def _cell(value: str | Cell) -> Cell:
