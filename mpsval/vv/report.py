@@ -66,7 +66,7 @@ NO_REFERENCE, REPORTED, MISSED, MET = -2, -1, 0, 1
 VALIDATION_TEXT = {NO_REFERENCE: "no reference series", REPORTED: "reported", MISSED: "**MISSED**", MET: "met"}
 VALIDATION_STATUS = {NO_REFERENCE: "noref", REPORTED: "", MISSED: "missed", MET: "met"}
 FAILED_PREFIX = "failed:"
-#: metric names of the pressure-quality section (issue 12): step noise and high-frequency RMS
+#: metric names of the pressure-quality section: step noise and high-frequency RMS (mpsval.vv.metrics)
 PRESSURE_QUALITY = ("step_noise", "hf_rms")
 
 
@@ -374,7 +374,7 @@ def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: 
 
 
 def _metric_cell(ds: xr.Dataset, k: int, m: int, r: int) -> Cell:
-    """simulated vs reference (error), the check, and [gated] where an issue states the target."""
+    """simulated vs reference (error), the check, and [gated] for an acceptance target."""
     status = str(ds.status.values[m, r])
     if status.startswith(FAILED_PREFIX):
         return Cell(f"run {_one_line(status)}", "failed")
@@ -394,8 +394,8 @@ def _metric_table(ds: xr.Dataset) -> list:
     rules = [f"`{metric}` [{ds.unit.values[k]}]: {ds.rule.values[k]} (reference: {ds.reference_source.values[k]})"
              for k, metric in enumerate(ds.metric.values)]
     return [Heading(4, "Metrics"),
-            Text("Each cell: simulated vs reference (error = simulated - reference) and the check; [gated]: a target "
-                 "an issue states."),
+            Text("Each cell: simulated vs reference (error = simulated - reference) and the check; [gated]: an "
+                 "acceptance target, which `mpsval vv --strict` enforces."),
             Table(["metric", "unit", "dx (m)", *map(str, ds.preset.values)], rows),
             Text("Rules:"), Bullets(rules)]
 
@@ -406,8 +406,8 @@ def _validation(tree: xr.DataTree, validation: dict[str, xr.Dataset], out: Path)
         return blocks + [Text("not run in this campaign.")]
     blocks.append(Text("Metrics of every preset at every resolution (dx). `met` / `**MISSED**`: a metric with a "
                        "target; `reported`: no target; `no reference series`: the reference is not available (never "
-                       "a pass). Gated targets are those the issues state; `mpsval vv --strict` fails unless they "
-                       "are met."))
+                       "a pass). Gated targets are acceptance targets, fixed before the comparison (each metric's rule "
+                       "says for which presets); `mpsval vv --strict` fails unless they are met."))
     experiments = _groups(tree, "experiment")
     for case, ds in validation.items():
         experiment = experiments.get(case)

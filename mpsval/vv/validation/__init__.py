@@ -1,18 +1,19 @@
-"""Validation against experiment (issue 13): the built-in validation cases, their metrics, each
+"""Validation against experiment: the built-in validation cases, their metrics, each
 with its rule, and the ``/validation/<case>``, ``/experiment/<case>`` and
-``/solution_verification/<case>`` groups of the V&V archive (DESIGN §4). Each run is a task
+``/solution_verification/<case>`` groups of the V&V archive. Each run is a task
 (mpsval.vv.tasks) with its own archive; the metrics are computed from those archives, so a finished
 run is read, not repeated.
 
 Every metric row holds the simulated value, the reference, the error (simulated - reference) and a
 check: ``met`` / ``missed`` for a metric with a target, ``reported`` for one without, and ``no
 reference series`` when the reference is not available (a missing series is never a pass). A target
-is ``gated`` where an issue states it; ``mpsval vv --strict`` fails on a gated row that is not met.
+is ``gated`` where it is an acceptance target (its rule says for which presets and profiles);
+``mpsval vv --strict`` fails on a gated row that is not met.
 Nothing here is tuned on a reference: rules and windows are fixed before the comparison and the
 same for every preset and resolution.
 
 The pressure-quality metrics (moving average, step noise, high-frequency RMS) are those of
-:mod:`mpsval.vv.metrics` (issue 12); the event metrics (first crossing, peak, duration, impulse,
+:mod:`mpsval.vv.metrics`; the event metrics (first crossing, peak, duration, impulse,
 window mean, RMS difference) are defined in :mod:`.events`.
 
 One module per case (:mod:`.hu_kashiwagi`, :mod:`.lobovsky`, :mod:`.surge_front`,

@@ -37,7 +37,9 @@ FT_WALL_STRIP = 1.5       # particle spacings from the wall: the fluid whose top
 #: the box of the air-pocket measure: the last 2 still-water depths before the wall, bed to 0.45 m
 FT_AIR_BOX = (2.0 * FT_DEPTH, 0.45)
 FT_AIR_BEFORE = 0.05      # s before the overall peak: the approach over which the pocket is measured
-FT_TARGET = 0.5           # |z_max - SWL| / H_F at most (issue 13, item 4)
+#: |z_max - SWL| / H_F at most: the maximum flip-through pressure lies within H_F/2 of the still-water
+#: level (Cooker & Peregrine 1992 via the seed, Section 4.2)
+FT_TARGET = 0.5
 FT_PEAK = "the instant of the largest raw p* over all wall gauges (P1-P6)"
 FT_SRC = "Hattori et al. 1994 via the seed, Section 4.2 (mpsval/vv/data/hattori_flip_through.csv)"
 
@@ -59,7 +61,7 @@ def _rules() -> dict[str, Rule]:
     rules["max_pressure_elevation"] = Rule(
         "H_F", f"(z of the gauge holding the largest raw p* over all gauges and steps - SWL) / H_F, SWL = "
         f"{FT_SWL} m (the still-water level, at P3); target |value| <= {FT_TARGET} (the maximum within H_F/2 of "
-        "the still-water level, Cooker & Peregrine 1992 via the seed; issue 13), gated for every preset", FT_SRC,
+        "the still-water level, Cooker & Peregrine 1992 via the seed), gated for every preset", FT_SRC,
         lambda s, r: abs(s - r) <= FT_TARGET)
     rules["crest_elevation"] = Rule(
         "H_F", f"highest fluid particle top (z + l0/2) with x between {FT_STRIP[1] / FT_DEPTH:g} and "
@@ -78,10 +80,10 @@ def _rules() -> dict[str, Rule]:
         f"{1000 * FT_AIR_BEFORE:g} ms before {FT_PEAK}, over H_F^2; reported: a flip-through traps none, so this "
         "stays at the size of the gaps between disordered particles (about l0^2)", "no reference series")
     rules["P3_step_noise"] = Rule("1", f"std of step-to-step differences of p* at P3 over {FT_NOISE_AFTER[0]}-"
-                                  f"{FT_NOISE_AFTER[1]} s after its maximum over its mean (issue 12)",
+                                  f"{FT_NOISE_AFTER[1]} s after its maximum over its mean",
                                   "no reference series")
     rules["P3_hf_rms"] = Rule("p/(rho g H_F)", f"RMS of p* at P3 minus its centred 10 ms average over "
-                              f"{FT_NOISE_AFTER[0]}-{FT_NOISE_AFTER[1]} s after its maximum (issue 12)",
+                              f"{FT_NOISE_AFTER[0]}-{FT_NOISE_AFTER[1]} s after its maximum",
                               "no reference series")
     return rules
 

@@ -29,28 +29,29 @@ HK_PEAK_RULE = (f"first peak: maximum of {HK_SMOOTH} within {HK_FIRST_WINDOW} s 
 HK_RULES = {
     "arrival_instant": Rule("s", f"first instant the raw p/(rho g H) at A exceeds {HK_ARRIVAL}", "no reference series"),
     "first_peak_instant": Rule("s", HK_PEAK_RULE + "; target |error| <= 0.006 s (the paper's own error), gated for "
-                               "cmps-hs in the full profile (issue 13)", "Hu & Kashiwagi 2004 via the seed: 0.348 s",
-                               within(0.006)),
+                               "cmps-hs in the full profile (the paper's method, at resolutions down to the paper's "
+                               "dx = 4 mm)", "Hu & Kashiwagi 2004 via the seed: 0.348 s", within(0.006)),
     "first_peak_instant_vs_paper": Rule("s", HK_PEAK_RULE + "; against the paper's own result for the same preset "
                                         "(cmps-hs 0.342, cmps 0.338, mps 0.328 s); reported",
                                         "Gotoh & Khayyer 2008, Section 4.1 (mpsval/vv/data)"),
     "first_peak_magnitude": Rule("p/(rho g H)", HK_PEAK_RULE + "; value", "no reference series"),
     "first_peak_duration": Rule("s", "full width at half maximum of the smoothed first peak", "no reference series"),
     "second_peak_instant": Rule("s", f"maximum of {HK_SMOOTH} within {HK_SECOND_WINDOW[0]}-{HK_SECOND_WINDOW[1]} s; "
-                                "reported (DESIGN §5: the second peak is an open question)",
+                                "reported (an open question: independent WCSPH runs of this reconstruction show no "
+                                "distinct second peak near 0.75 s, mpsval/cases/dam-break-hu-kashiwagi/README.md)",
                                 "Hu & Kashiwagi 2004 via the seed: 0.750 s"),
     "second_peak_instant_vs_paper": Rule("s", "as second_peak_instant, against the paper's CMPS-HS 0.754 s; reported",
                                          "Gotoh & Khayyer 2008 CMPS-HS"),
     "second_peak_magnitude": Rule("p/(rho g H)", "value of that maximum", "no reference series"),
     "step_noise": Rule("1", f"std of step-to-step differences of p/(rho g H) at A over {HK_NOISE_WINDOW[0]}-"
-                       f"{HK_NOISE_WINDOW[1]} s over its mean (issue 12)", "no reference series"),
+                       f"{HK_NOISE_WINDOW[1]} s over its mean", "no reference series"),
     "hf_rms": Rule("p/(rho g H)", f"RMS of p/(rho g H) at A minus its centred 10 ms average over "
-                   f"{HK_NOISE_WINDOW[0]}-{HK_NOISE_WINDOW[1]} s (issue 12)", "no reference series"),
+                   f"{HK_NOISE_WINDOW[0]}-{HK_NOISE_WINDOW[1]} s", "no reference series"),
     "hf_rms_rank": Rule("rank", "rank of hf_rms among mps, cmps, cmps-hs at the same resolution (1 = quietest); "
-                        "target: the paper's order MPS > CMPS > CMPS-HS (issue 13)", "Gotoh & Khayyer 2008 Fig. 3",
+                        "target: the paper's order MPS > CMPS > CMPS-HS", "Gotoh & Khayyer 2008 Fig. 3",
                         equal),
     "step_noise_rank": Rule("rank", "rank of step_noise among mps, cmps, cmps-hs (1 = quietest); target the paper's "
-                            "order (issue 13)", "Gotoh & Khayyer 2008 Fig. 3", equal),
+                            "order", "Gotoh & Khayyer 2008 Fig. 3", equal),
 }
 
 
@@ -106,6 +107,7 @@ SPEC = CaseSpec(
     "dam-break-hu-kashiwagi", HK_RULES, lambda case, dx: None, _rows, _experiment,
     History(("A",), HK_H, instants=(0.2, 0.34, 0.5, 0.75)),
     _ranked,
-    note="RECONSTRUCTION of DESIGN §5 (tank 1.18 m, column 0.68 x 0.12 m, gauge A 0.01 m up the right wall), "
-         "not checked against the primary source; references are the instants the seed paper quotes",
+    note="a RECONSTRUCTION (tank 1.18 m, column 0.68 x 0.12 m, gauge A 0.01 m up the right wall; "
+         "mpsval/cases/dam-break-hu-kashiwagi/README.md), not checked against the primary source; references are "
+         "the instants the seed paper quotes",
     gci_metrics=("first_peak_instant", "first_peak_magnitude"))

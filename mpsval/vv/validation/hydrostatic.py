@@ -19,19 +19,19 @@ def _rules() -> dict[str, Rule]:
     src = "analytical: p = rho g (H - z)"
     return {
         "field_error": Rule("p/(rho g H)", "RMS over fluid particles of (p - rho g (H - z))/(rho g H), averaged over "
-                            "the steps of the second half of the run; target <= 0.01 (issue 12)", src,
+                            "the steps of the second half of the run; target <= 0.01", src,
                             lambda s, r: s <= 0.01),
         "gauge_mean_error": Rule("p/(rho g H)", "mean bottom-gauge p/(rho g H) over the second half minus 1; reported",
                                  src),
         "gauge_step_noise": Rule("1", "std of step-to-step differences of the bottom gauge's p/(rho g H) over the second "
-                                 "half over its mean; target <= 0.02 (issue 12)", src, at_most(0.02)),
+                                 "half over its mean; target <= 0.02", src, at_most(0.02)),
         "gauge_hf_rms": Rule("p/(rho g H)", "RMS of the gauge's p/(rho g H) minus its 10 ms centred average over the "
                              "second half; reported", src),
         "wall_particle_error": Rule("1", "mean pressure of the wall particle nearest the gauge over the second half "
-                                    "over rho g (H - z_wall) minus 1; target within 2 % (issue 12)", src,
+                                    "over rho g (H - z_wall) minus 1; target within 2 %", src,
                                     lambda s, r: abs(s) <= 0.02),
         "rms_velocity_end": Rule("sqrt(g H)", "RMS fluid speed at the last step over sqrt(g H); target <= 1e-3 "
-                                 "(issue 12, every preset)", src, at_most(1e-3)),
+                                 "(every preset)", src, at_most(1e-3)),
     }
 
 

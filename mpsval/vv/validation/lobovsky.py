@@ -47,7 +47,7 @@ LB_MEAN_WINDOW = (0.55 * LB_SCALE, 0.80 * LB_SCALE)
 LB_RMS_WINDOW = (2.0, 6.5)
 LB_LEVEL_WINDOW = (0.1, 6.5)          # from t* = 0.1: the first simulated sample follows the first step
 LB_LEVEL_SAMPLE = 0.0190613 / LB_SCALE          # s, the experiment's level sampling
-LB_EXPERIMENT_MEANS_NOTE = "experiment 0.72 / 0.68 / 0.61 / 0.55 (issue 12)"
+LB_EXPERIMENT_MEANS_NOTE = "experiment 0.72 / 0.68 / 0.61 / 0.55 at sensors 1-4"
 LB_SMOOTH = f"{SMOOTHING * 1000:g} ms centred moving average"
 
 
@@ -58,21 +58,21 @@ def _rules() -> dict[str, Rule]:
         gated_instant = k <= 3
         rules[f"{s}_impact_instant"] = Rule(
             "t sqrt(g/H)", f"first t* at which the raw p* exceeds {LB_IMPACT}"
-            + (f"; target |error| <= 5 ms = {LB_IMPACT_TOLERANCE:.4f} (issue 13, sensors 1-3)" if gated_instant
+            + (f"; target |error| <= 5 ms = {LB_IMPACT_TOLERANCE:.4f} (sensors 1-3)" if gated_instant
                else "; reported"), src, within(LB_IMPACT_TOLERANCE) if gated_instant else None)
         rules[f"{s}_smoothed_peak"] = Rule(
             "p/(rho g H)", f"maximum of the {LB_SMOOTH} of p* (a single repetition: raw peaks scatter)"
-            + ("; target within 20 % of the experiment's (issue 12)" if k == 1 else "; reported"), src,
+            + ("; target within 20 % of the experiment's" if k == 1 else "; reported"), src,
             within_fraction(0.20) if k == 1 else None)
         rules[f"{s}_impulse"] = Rule("t sqrt(g/H) p/(rho g H)", f"integral of p* dt* over [impact, impact + "
                                      f"{LB_IMPULSE_WINDOW}] t*, each series from its own impact instant; reported", src)
         rules[f"{s}_mean"] = Rule("p/(rho g H)", f"mean p* over t = 0.55-0.80 s (t* = {LB_MEAN_WINDOW[0]:.3f}-"
-                                  f"{LB_MEAN_WINDOW[1]:.3f}); target within 15 % (issue 12; {LB_EXPERIMENT_MEANS_NOTE})",
+                                  f"{LB_MEAN_WINDOW[1]:.3f}); target within 15 % ({LB_EXPERIMENT_MEANS_NOTE})",
                                   src, within_fraction(0.15))
         rules[f"{s}_rms_error"] = Rule("p/(rho g H)", f"RMS of smoothed simulated - smoothed experimental p* "
                                        f"({LB_SMOOTH}) over t* = {LB_RMS_WINDOW[0]}-{LB_RMS_WINDOW[1]}; reported", src)
     rules["sensor1_step_noise"] = Rule("1", "std of step-to-step differences of p* at sensor 1 over t = 0.55-0.80 s "
-                                       "over its mean; target <= 0.05 (issue 12; the experiment, at 20 kHz, is "
+                                       "over its mean; target <= 0.05 (the experiment, at 20 kHz, is "
                                        "the reference column)", src, at_most(0.05))
     rules["sensor1_hf_rms"] = Rule("p/(rho g H)", "RMS of p* minus its 10 ms centred average at sensor 1 over "
                                    "t = 0.55-0.80 s; reported", src)

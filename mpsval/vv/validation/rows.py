@@ -126,7 +126,7 @@ def assemble_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: 
         "error": (dims, simulated - reference, {"long_name": "simulated - reference"}),
         "check": (dims, check, {"flag_values": np.array([NO_REFERENCE, REPORTED, MISSED, MET], dtype=np.int8),
                                 "flag_meanings": CHECK_MEANINGS}),
-        "gated": (dims, gated, {"long_name": "1: a target an issue states; mpsval vv --strict fails unless met"}),
+        "gated": (dims, gated, {"long_name": "1: an acceptance target; mpsval vv --strict fails unless met"}),
         "rule": ("metric", [spec.rules[k].text for k in metrics]),
         "unit": ("metric", [spec.rules[k].unit for k in metrics]),
         "reference_source": ("metric", [spec.rules[k].source for k in metrics]),

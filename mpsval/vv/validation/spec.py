@@ -23,7 +23,7 @@ GRAVITY = 9.81
 #: check flag values of a metric row
 NO_REFERENCE, REPORTED, MISSED, MET = -2, -1, 0, 1
 CHECK_MEANINGS = "no_reference_series reported missed met"
-#: the 10 ms window of the smoothed peak and of the high-frequency RMS (issue 12)
+#: the 10 ms window of the smoothed peak and of the high-frequency RMS (mpsval.vv.metrics.hf_rms)
 SMOOTHING = 0.010
 
 
@@ -102,7 +102,7 @@ class CaseSpec:
     history: History
     ranked: Callable[[dict], list[tuple[str, str, float, float]]] | None = None
     note: str = ""
-    #: metrics of the three-grid study (issue 14), when the profile runs three resolutions or more
+    #: metrics of the three-grid study (mpsval.vv.gci), when the profile runs three resolutions or more
     gci_metrics: tuple[str, ...] = ()
 
 

@@ -25,7 +25,7 @@ def _rules() -> dict[str, Rule]:
             "experiment + l0/L] (the front is resolved to one spacing)")
     return {
         "front_band_excess": Rule("x/L", band + "; target 0 (within the scatter of the experiments up to x/L = 3, "
-                                  "every preset; issue 13)", src, lambda s, r: s <= r),
+                                  "every preset)", src, lambda s, r: s <= r),
         "front_excess_over_highest": Rule("x/L", "max over the same times of Z - highest experiment, no margin; "
                                           "reported", src),
         "front_T_at_3": Rule("t sqrt(2g/L)", "T at which the simulated front reaches Z = 3, against the mean T of "
