@@ -1,4 +1,4 @@
-"""The campaign's runs as Dask tasks (issue 14): each into its own archive, reused by key, failures
+"""The campaign's runs as Dask tasks: each into its own archive, reused by key, failures
 reported and not fatal; the three-grid study wired on the validation groups."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""`mpsval vv` and `mpsval report` (DESIGN §4)."""
+"""`mpsval vv` and `mpsval report`."""
 
 import shutil
 import subprocess

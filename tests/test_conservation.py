@@ -1,4 +1,4 @@
-"""Momentum invariants of the pair forces on random clouds (issue 3, item 6)."""
+"""Momentum invariants of the pair forces on random clouds."""
 
 import numpy as np
 import pytest

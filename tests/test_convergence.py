@@ -1,4 +1,4 @@
-"""Consistency ratios and convergence orders of the discrete operators at small sizes (issue 3)."""
+"""Consistency ratios and convergence orders of the discrete operators at small sizes."""
 
 import itertools
 import math
@@ -83,7 +83,7 @@ def test_inconsistent_ratios_match_their_lattice_sums(ratios, dim, re):
 
 @pytest.mark.parametrize("check", ["gradient_cmps:linear", "gradient_cmps_gc:linear"])
 def test_cmps_gradient_of_a_linear_pressure_vanishes_on_the_lattice(ratios, check):
-    # the finding of issue 3: p - p-hat is one constant for a linear p, so Eq. 14 gives zero; the
+    # the finding on Eq. 14: p - p-hat is one constant for a linear p, so Eq. 14 gives zero; the
     # gradient correction is (Ds/n0) I inside the lattice and changes nothing
     assert float(abs(ratios.consistency_ratio.sel(consistency_check=check)).max()) <= ROUND_OFF_RATIO
 
@@ -174,7 +174,7 @@ def test_observed_order_is_the_least_squares_slope_of_the_finest_levels():
     assert math.isnan(cv.observed_order(l0, np.array([1e-3, 1e-14, 1e-15, 1e-15])))
 
 
-def test_order_rules_follow_issue_3():
+def test_order_rules_by_operator_kind_and_distribution():
     from mpsval.vv.operators import operator
     assert cv.order_rule(operator("laplacian"), 0.0) == ("consistent", 1.9, 2.1)
     assert cv.order_rule(operator("gradient_cmps"), 0.0)[0] == "consistent"

@@ -1,4 +1,4 @@
-"""The flip-through case (issue 13, after Hattori et al. 1994): the designed flume builds (P3 at the
+"""The flip-through case (after Hattori et al. 1994): the designed flume builds (P3 at the
 still-water level, 0.125 m of still water at the wall, the wavemaker moving), runs a few steps into
 its validation group, and its rows are right on synthetic wall-pressure series with a planted peak."""
 

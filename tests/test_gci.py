@@ -1,4 +1,4 @@
-"""The Grid Convergence Index of Celik et al. (2008) on quantities with known answers (issue 14)."""
+"""The Grid Convergence Index of Celik et al. (2008) on quantities with known answers."""
 
 import math
 
@@ -43,7 +43,7 @@ def _celik_spacings(*cells):
 
 def test_celik_table_1_monotonic_column():
     """Inputs and printed results of the first column of Celik et al. (2008), Table 1. Its r32 = 1.33
-    is below the issue's 1.5 (Celik et al. ask for more than 1.3), so the rule is relaxed here."""
+    is below the campaign's 1.5 (Celik et al. ask for more than 1.3), so the rule is relaxed here."""
     result = gci.grid_convergence_index(_celik_spacings(18000, 8000, 4500), (6.063, 5.972, 5.863), min_ratio=1.3)
     assert result.convergence_class == "monotonic"
     assert round(result.observed_order, 2) == 1.53

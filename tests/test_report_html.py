@@ -1,4 +1,4 @@
-"""The V&V report (issue 14, items 3 and 5): index.html and report.md from a small synthetic
+"""The V&V report: index.html and report.md from a small synthetic
 archive, rendered in a real headless browser (Debian's chromium, installed by `make test`)."""
 
 import html.parser

@@ -1,4 +1,4 @@
-"""Validation against experiment (issue 13): reference loaders, the validation cases, the metrics on
+"""Validation against experiment: reference loaders, the validation cases, the metrics on
 synthetic series with known answers, the archive groups and `mpsval vv --strict`."""
 
 import math
@@ -65,7 +65,7 @@ def test_lobovsky_pressure_and_levels_and_their_time_origins():
     pressure = reference_data.lobovsky_pressure(directory)
     assert list(pressure) == ["sensor1", "sensor2", "sensor2L", "sensor3", "sensor4"]
     assert all(len(s.x) == 25001 for s in pressure.values())
-    # the 10 ms-smoothed peak and the 0.55-0.8 s means quoted by issue 12
+    # the 10 ms-smoothed peak and the 0.55-0.8 s means that the Lobovsky rules quote
     scale = math.sqrt(9.81 / 0.3)
     s1 = pressure["sensor1"]
     _, smooth = validation.smoothed(s1.x, s1.y, 0.010 * scale)

@@ -1,4 +1,4 @@
-"""The V&V archive (DESIGN §4): groups, provenance, and reading it back with xarray."""
+"""The V&V archive: groups, provenance, and reading it back with xarray."""
 
 import json
 
@@ -68,7 +68,7 @@ def test_reading_the_tree_leaves_other_handles_of_the_file_usable(path):
 
 
 def test_groups_can_be_added_and_round_trip(tmp_path):
-    # later issues add /validation/<case> and /experiment/<case> through the same writer
+    # /validation/<case> and /experiment/<case> are added through the same writer
     conv = xr.Dataset({"error": (("level",), np.array([0.1, 0.025]))}, coords={"level": [0, 1]})
     case = xr.Dataset({"peak_time": ((), 0.342, {"units": "s"})})
     out = archive.write_vv_archive(tmp_path / "a.nc", {"convergence": conv, "validation/dam_break": case},

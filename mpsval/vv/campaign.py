@@ -64,9 +64,9 @@ class Profile:
 #: surge-front column width L (mpsval/cases/surge-front)
 _L = 0.146
 #: quick: every case coarse, the Hu-Kashiwagi, Lobovsky and hydrostatic cases at three resolutions in
-#: ratio 1.5 for the Grid Convergence Index (issue 14); full: the same three cases at three
-#: resolutions down to the paper's (Hu & Kashiwagi dx = 4 mm) and the Lobovsky runs of issue 12
-#: (dx = 5 mm), the surge front at two. Wall times: the closing notes of issues 13 and 14.
+#: ratio 1.5 for the Grid Convergence Index (mpsval.vv.gci); full: the same three cases at three
+#: resolutions down to the paper's (Hu & Kashiwagi dx = 4 mm) and to the Lobovsky runs of
+#: benchmarks/pressure.py (dx = 5 mm), the surge front at two.
 QUICK_VALIDATION = {
     "dam-break-hu-kashiwagi": CaseRuns((0.015, 0.01, 0.0066), 0.9),
     "dam-break-lobovsky": CaseRuns((0.03, 0.02, 0.0133), 1.2),

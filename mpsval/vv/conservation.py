@@ -1,4 +1,4 @@
-"""Momentum invariants of the pairwise forces on random particle clouds (issue 3, item 6).
+"""Momentum invariants of the pairwise forces on random particle clouds.
 
 For equal particle masses the force on i is proportional to the operator value at i, F_i =
 -<grad p>_i for a pressure gradient and F_i = <nu lap u>_i for a viscous term. A method conserves
@@ -25,8 +25,9 @@ from mpsval.kernels import compiled as fk
 from mpsval.vv.distributions import random_cloud
 from mpsval.vv.operators import Stencil, gradient_with_correction
 
-#: CMPS must conserve both momenta to this (issue 3, item 6): round-off of the pair sums is
-#: ~1e-16 relative (measured ~1e-17 to 1e-16), three decades below
+#: CMPS must conserve both momenta to this, its pair forces being equal, opposite and radial (Khayyer &
+#: Gotoh 2008, Eqs. 11-14): round-off of the pair sums is ~1e-16 relative (measured ~1e-17 to 1e-16),
+#: three decades below
 CONSERVED = 1e-13
 #: kernel radius of the check; the cloud spacing is l0 = (volume / count)^(1/dim)
 RE_OVER_L0 = 3.1
@@ -143,7 +144,7 @@ def conservation(particles: dict[int, int], seed: int = 1) -> xr.Dataset:
                 "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "no yes"}),
             "particles": ("space_dim", np.array([particles[d] for d in dims], dtype=np.int64)),
             "conserved_bound": ((), CONSERVED, {
-                "long_name": "a figure at or below this counts as conserved (issue 3: CMPS <= 1e-13)"}),
+                "long_name": "a figure at or below this counts as conserved (three decades above the ~1e-16 round-off of the pair sums)"}),
         },
         coords={"space_dim": dims, "method": names},
         attrs={"cloud": "uniform random positions in the unit box, p ~ U(-1, 3), u ~ N(0, 1)",

@@ -1,4 +1,4 @@
-"""Convergence study and consistency ratios of the discrete operators (issue 3, items 3-5).
+"""Convergence study and consistency ratios of the discrete operators.
 
 Refinement is l0 -> 0 at fixed re/l0 on the fixed box [0, 3]^dim: the particle count grows, the
 manufactured field stays fixed in physical space. Errors are measured on interior particles only
@@ -36,9 +36,10 @@ from mpsval.vv.operators import (
 
 #: kernel radii of the study (Koshizuka & Oka 1996 use 2.1 and 4.0 in 2-D; 3.1 in between)
 RE_OVER_L0 = (2.1, 3.1, 4.0)
-#: interior particles lie farther than re + EDGE_MARGIN_OVER_L0 * l0 from the box (issue 3)
+#: interior particles lie farther than re + EDGE_MARGIN_OVER_L0 * l0 from the box, so that no kernel
+#: support is truncated
 EDGE_MARGIN_OVER_L0 = 2.0
-#: the observed order is the least-squares slope over this many finest levels (issue 3)
+#: the observed order is the least-squares slope over this many finest levels
 FIT_LEVELS = 3
 #: relative errors below this are round-off of sums of O(100) double terms (~1e-15 each):
 #: a slope fitted through them would be noise, so no order is reported
@@ -47,22 +48,24 @@ ROUND_OFF = 1e-12
 #: agree to ~1e-14, while the smallest inconsistency measured is ~5e-3 (Dn/Dt, 3-D, re = 4 l0)
 EXACT_RATIO = 1e-10
 
-#: order thresholds of issue 3, item 5, with their sources
+#: accepted observed orders: a band around the order 2 that a lattice-consistent operator has (RULES,
+#: "consistent"), and a lower bound for a variant added for a consistency ratio other than 1
 CONSISTENT_ORDER = (1.9, 2.1)
 CORRECTED_MIN_ORDER = 1.0
 #: a tenth below 1: the slope through three levels, each one random draw of the jitter, scatters
 FIRST_ORDER_MIN_ORDER = 0.9
 RULES = {
     "consistent": "regular lattice: odd lattice moments vanish, so a lattice-consistent gradient or Laplacian "
-                  "has an O(re^2) = O(l0^2) leading error at fixed re/l0: order 2, accept 1.9-2.1 (issue 3)",
-    "corrected": "variant added for a consistency ratio other than 1: at least order 1 (issue 3)",
+                  "has an O(re^2) = O(l0^2) leading error at fixed re/l0: order 2, accept 1.9-2.1",
+    "corrected": "variant added for a consistency ratio other than 1: at least order 1 (it must converge; a lower "
+                 "bound, not a band)",
     "signature": "perturbed lattice at fixed re/l0: the operators are known not to converge; order and error "
-                 "level are a recorded signature, not a gate (issue 3)",
-    "first-order": "perturbed lattice, operator exact for linear fields on any distribution (gradient correction, "
-                   "issue 12): the O(re) = O(l0) quadratic remainder of an asymmetric stencil leads: order 1, "
-                   "accept >= 0.9",
-    "recorded": "no threshold in issue 3; expected order 2 if the lattice consistency ratio is 1, "
-                "else 0 (error plateau at |ratio - 1|)",
+                 "level are a recorded signature, not a gate",
+    "first-order": "perturbed lattice, operator exact for linear fields on any distribution (the gradient "
+                   "correction of Khayyer & Gotoh 2011): the O(re) = O(l0) quadratic remainder of an asymmetric "
+                   "stencil leads: order 1, accept >= 0.9",
+    "recorded": "the paper's SBV viscous term (Eq. 18) or Dn/Dt (Eq. 25) as printed, not gated; expected order 2 "
+                "if the lattice consistency ratio is 1, else 0 (error plateau at |ratio - 1|)",
     "exact": "number density on the regular lattice equals n0 exactly; nothing to converge",
     "identity": "an identity between two discrete operators (the space-potential term, or the virtual surface "
                 "particles' matrix completion, against the atmosphere's particles it stands for): exact on the "

@@ -25,7 +25,7 @@ SEED = 20080909
 #: side of the verification box (see the module docstring)
 BOX = 3.0
 
-#: jitter amplitudes alpha of the perturbed lattices (issue 3)
+#: jitter amplitudes alpha of the perturbed lattices: each coordinate moves by up to +-alpha l0
 JITTERS = (0.05, 0.1, 0.25)
 
 #: distributions not available everywhere, with the reason recorded in the archive

@@ -1,11 +1,11 @@
-"""Solution verification by the Grid Convergence Index (issue 14, item 2).
+"""Solution verification by the Grid Convergence Index.
 
 The three-grid procedure of Celik, Ghia, Roache, Freitas, Coleman & Raad (2008), "Procedure for
 estimation and reporting of uncertainty due to discretization in CFD applications", J. Fluids Eng.
 130, 078001, the ASME form of Roache's GCI. For particles the resolution h is the particle spacing
 dx; h1 < h2 < h3 are the fine, medium and coarse runs and phi1, phi2, phi3 one quantity from each.
 
-    r21 = h2/h1, r32 = h3/h2                      refinement ratios (>= 1.5 here: issue 14)
+    r21 = h2/h1, r32 = h3/h2                      refinement ratios (>= 1.5 here)
     eps21 = phi2 - phi1, eps32 = phi3 - phi2, s = sign(eps32/eps21)
     p = |ln|eps32/eps21| + q(p)| / ln r21,  q(p) = ln((r21^p - s)/(r32^p - s))   (Celik Eq. 3)
     phi_ext21 = (r21^p phi1 - phi2)/(r21^p - 1)                                   (Eq. 4)
@@ -46,7 +46,7 @@ from dataclasses import astuple, dataclass, fields
 import numpy as np
 import xarray as xr
 
-#: issue 14: refinement ratio at least 1.5 (Celik et al. 2008 ask for more than 1.3)
+#: refinement ratio at least 1.5, stricter than Celik et al. (2008), who ask for more than 1.3
 MIN_REFINEMENT_RATIO = 1.5
 #: relative slack of that check, so that spacings chosen in ratio 1.5 pass when their quotient
 #: rounds below it (0.009 / 0.006 = 1.4999999999999998 in binary floating point)
@@ -127,7 +127,7 @@ def grid_convergence_index(h: tuple[float, float, float], phi: tuple[float, floa
                            min_ratio: float = MIN_REFINEMENT_RATIO) -> GCIResult:
     """The three-grid GCI study of one quantity: resolutions ``h = (h1, h2, h3)``, fine to coarse,
     and the values ``phi = (phi1, phi2, phi3)`` on them. Refuses (ValueError) a refinement ratio
-    below ``min_ratio`` (issue 14: 1.5)."""
+    below ``min_ratio`` (by default MIN_REFINEMENT_RATIO, 1.5)."""
     h1, h2, h3 = (float(v) for v in h)
     phi1, phi2, phi3 = (float(v) for v in phi)
     if not 0 < h1 < h2 < h3:
@@ -136,7 +136,7 @@ def grid_convergence_index(h: tuple[float, float, float], phi: tuple[float, floa
     for name, ratio in (("r21 = h2/h1", r21), ("r32 = h3/h2", r32)):
         if ratio < min_ratio * (1.0 - RATIO_ROUNDING):
             raise ValueError(f"refinement ratio {name} = {ratio:.4g} is below {min_ratio:g}: "
-                             f"a GCI study needs each ratio >= {min_ratio:g} (issue 14)")
+                             f"a GCI study needs each ratio >= {min_ratio:g}")
     eps21, eps32 = phi2 - phi1, phi3 - phi2
     kind = convergence_class(eps21, eps32)
     order, iterations, settled = math.nan, 0, False

@@ -1,4 +1,4 @@
-"""Pressure-quality metrics (issue 12; DESIGN §7), pure NumPy/SciPy on plain arrays.
+"""Pressure-quality metrics, pure NumPy/SciPy on plain arrays.
 
 Nothing here imports the method or the compiled extension: the functions take time series and
 particle arrays, so that the validation campaign and the diagnosis notebooks share one definition.

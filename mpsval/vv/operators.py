@@ -1,6 +1,6 @@
 """The discrete operators under verification, each paired with the exact value it approximates.
 
-Every entry names the method option it implements (``concern = value``, DESIGN §3), its
+Every entry names the method option it implements (``concern = value``), its
 equation in Gotoh & Khayyer (2008) or in the later paper it names (``source``), the smooth
 field of the convergence study and the polynomial fields of the consistency ratios. Variants
 that are not in the paper (``paper = False``) were added because the paper's form has a lattice

@@ -106,9 +106,10 @@ def envelope(series: list[Series], T) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return low, high, count
 
 
-# --- reference series in the CSV format of DESIGN §5 ---------------------------------------------
+# --- reference series in CSV: a header of ``# key: value`` lines, then two columns with named units ---
 
-#: header keys every reference CSV must carry (DESIGN §5)
+#: header keys every reference CSV must carry: where the series comes from, its citation and licence, its
+#: normalisation and how it was digitised
 REQUIRED_KEYS = ("source", "citation", "licence", "normalisation", "digitised")
 #: reference facts shipped with the package (numbers the paper quotes, each file with its citation)
 SHIPPED_DIRECTORY = Path(__file__).resolve().parent / "data"
@@ -147,7 +148,7 @@ def _name_and_unit(label: str) -> tuple[str, str]:
 
 
 def read_reference_csv(path: str | os.PathLike, name: str | None = None) -> ReferenceSeries:
-    """Reads a reference CSV of DESIGN §5: ``# key: value`` header lines (at least source,
+    """Reads a reference CSV: ``# key: value`` header lines (at least source,
     citation, licence, normalisation, digitised), then one line of two column labels
     ``name [unit]``, then rows of two numbers separated by a comma. ReferenceDataError names the
     file and the line of any departure."""
@@ -177,7 +178,7 @@ def read_reference_csv(path: str | os.PathLike, name: str | None = None) -> Refe
             raise ReferenceDataError(f"{path}:{number}: not two numbers: {text!r}") from None
     missing = [key for key in REQUIRED_KEYS if not meta.get(key)]
     if missing:
-        raise ReferenceDataError(f"{path}: header lacks {', '.join(missing)} (DESIGN §5: # key: value lines)")
+        raise ReferenceDataError(f"{path}: header lacks {', '.join(missing)} (# key: value lines)")
     if labels is None or not rows:
         raise ReferenceDataError(f"{path}: no column labels or no data rows")
     data = np.array(rows, dtype=np.float64)
@@ -265,7 +266,7 @@ def first_crossing(x: np.ndarray, y: np.ndarray, threshold: float) -> float:
 
 
 def lobovsky_time_origins(directory: Path | None = None) -> dict[str, float]:
-    """The check of DESIGN §5: do the water-level and pressure series share a time origin?
+    """Do the water-level and pressure series of Lobovsky et al. (2014) share a time origin?
 
     Returns, in seconds: the arrival of the front at H2, H3, H4 (first h/H > 0.02, the earliest
     file of each gauge), the impact at sensor 1 (first p* > 0.1), the front speeds between
