@@ -41,7 +41,6 @@ from mpsval.vv.validation.rows import (
     CaseRuns,
     assemble_case,
     execute,
-    run_all,
     run_case,
     solution_verification,
     strict_failures,
@@ -53,6 +52,6 @@ __all__ = [
     "FT_C_S", "FT_DEPTH", "FT_GAUGES", "FT_H_F", "FT_P3", "FT_SWL", "GRAVITY", "LB_H", "LB_IMPACT", "LB_MEAN_WINDOW",
     "LB_SCALE", "LB_SENSORS", "MET", "MISSED", "NO_REFERENCE", "REPORTED", "SMOOTHING", "SPECS", "CaseRuns", "Rule",
     "assemble_case", "check_of", "duration_above_half", "execute", "first_crossing", "flip_through_rows", "hf_rms",
-    "impulse", "largest", "peak", "rms_difference", "run_all", "run_case", "smoothed", "solution_verification",
+    "impulse", "largest", "peak", "rms_difference", "run_case", "smoothed", "solution_verification",
     "step_noise", "strict_failures", "tasks_of", "window_mean", "within",
 ]

@@ -170,14 +170,6 @@ def solution_verification(ds: xr.Dataset, quantities: tuple[str, ...]) -> xr.Dat
     return out
 
 
-def run_all(cases: dict[str, CaseRuns], presets: tuple[str, ...], profile: str, data_dir: Path | None,
-            campaign_dir: Path, log: Callable[[str], None] = print) -> dict[str, xr.Dataset]:
-    groups: dict[str, xr.Dataset] = {}
-    for name, runs in cases.items():
-        groups.update(run_case(name, runs, presets, profile, data_dir, campaign_dir, log))
-    return groups
-
-
 def strict_failures(validation: dict[str, xr.Dataset]) -> list[str]:
     """Gated rows that are not met (missed, or no reference series), as one line each."""
     lines = []
