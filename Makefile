@@ -65,8 +65,9 @@ lint: $(STAMP)
 	  from importlinter.cli import lint_imports_command; sys.argv = ['lint-imports', '--no-cache']; \
 	  sys.exit(lint_imports_command())"
 
+# one worker per core; the tests that share the session's V&V run stay on one worker (tests/conftest.py)
 test: lint | chromium
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 # the V&V campaign (PROFILE=quick: every validation case coarse; PROFILE=full: the paper's resolutions)
 # and its report; runs already in reports/vv/runs with the same key are reused

@@ -32,6 +32,14 @@ def cloud(request):
     }
 
 
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist with --dist loadgroup (make test), the tests that use the session's V&V
+    run (vv_run, about two minutes) go to one worker, so that the run is made once."""
+    for item in items:
+        if "vv_run" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("vv_run"))
+
+
 @pytest.fixture(scope="session")
 def vv_run(tmp_path_factory):
     """`mpsval vv` run once with a profile shrunk to seconds; the directory it wrote."""

@@ -10,6 +10,9 @@ import xarray as xr
 from mpsval.vv import convergence as cv
 from mpsval.vv.distributions import Distribution, lattice
 
+# the module-scoped studies below are computed once: under pytest-xdist the module stays on one worker
+pytestmark = pytest.mark.xdist_group("convergence")
+
 RE = cv.RE_OVER_L0
 #: lattice sums of O(100) terms agree to ~1e-14; exact ratios are checked to this
 ROUND_OFF_RATIO = 1e-12

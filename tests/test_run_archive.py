@@ -219,10 +219,15 @@ def test_particles_leaving_the_domain_stop_or_are_deactivated(tmp_path, capsys):
         assert int(pr["n_inactive"].values[-1]) > 0
 
 
+#: the run that test_kill_9_then_resume_is_bitwise_identical kills: 50 snapshots with a checkpoint each,
+#: so that a kill between 10 % and 80 % of its steps falls between checkpoints of a running process
+KILLED_RUN_T_END = "0.5"
+
+
 def run_command(case_file, out, *extra):
     env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="passive")
     return [sys.executable, "-m", "mpsval.cli", "run", str(case_file), "--out", str(out), "--checkpoint-every", "1",
-            "--t-end", "1.0", *extra], env
+            "--t-end", KILLED_RUN_T_END, *extra], env
 
 
 TIME_VARIABLES = ("time", "step", "output_time", "x", "z", "u", "w", "p", "n", "free_surface")
@@ -234,13 +239,13 @@ def read_all(run_dir):
                 {name: pr[name].values.copy() for name in pr.data_vars} | {"time": pr["time"].values.copy()})
 
 
-@pytest.mark.slow
 def newest_checkpoint_step(run_dir) -> int:
     """Step of the newest checkpoint (state_<step>.npz, written by rename), or -1."""
     steps = [int(path.stem.split("_")[1]) for path in (run_dir / ra.CHECKPOINTS).glob("state_*.npz")]
     return max(steps, default=-1)
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_is_bitwise_identical(case_file, tmp_path):
     command, env = run_command(case_file, tmp_path / "reference")
     subprocess.run(command, env=env, check=True, capture_output=True)
@@ -273,7 +278,7 @@ def test_kill_9_then_resume_is_bitwise_identical(case_file, tmp_path):
                 np.testing.assert_array_equal(values, expected, err_msg=name)
             resume, env = run_command(case_file, out, "--resume")
             # a resume continues the run as created: no CASE, no --t-end (the archive holds it)
-            resume = [part for part in resume if part not in (str(case_file), "--t-end", "1.0")]
+            resume = [part for part in resume if part not in (str(case_file), "--t-end", KILLED_RUN_T_END)]
             subprocess.run(resume, env=env, check=True, capture_output=True)
         else:
             subprocess.run(command, env=env, check=True, capture_output=True)
