@@ -84,7 +84,7 @@ contains
     !$omp end parallel do
   end subroutine collision
 
-  !> Neumann wall treatment (issue 12; not in Gotoh & Khayyer 2008): wall and dummy particles
+  !> Neumann wall treatment (not in Gotoh & Khayyer 2008): wall and dummy particles
   !> leave the PPE and each solid neighbour j of a fluid row i contributes the known difference
   !> p_j - p_i = rho g_j . (r_j - r_i) of a hydrostatic wall layer (dp/dn = rho g . n at a fixed wall)
   !> to the Eq. 6 row: term_i = 2 Ds/(n0 lambda) sum_{j solid} w_ij rho g_j . (r_j - r_i), to be

@@ -1,4 +1,4 @@
-!> Free-surface stabilisation by space potential particles (issue 12; after Tsuruta, Khayyer &
+!> Free-surface stabilisation by space potential particles (after Tsuruta, Khayyer &
 !> Gotoh 2015, Int. J. Comput. Fluid Dyn. 29, whose formulas are not available here: what public
 !> MPS codes show is that the particles short of a full neighbourhood get particles of the
 !> atmosphere, at its pressure, beside them for the pressure gradient). The form below is derived

@@ -9,8 +9,8 @@ module mps_kinds
   integer, parameter, public :: dp = c_double
   integer, parameter, public :: i8 = c_int64_t
   !> the largest dimension: pair vectors are fixed-size arrays of this length, zero beyond dim, so
-  !> that gfortran keeps them out of stack-allocated dim-sized temporaries (callgrind, issue 15's
-  !> closing note: the Eq. 6 Laplacian took 1.2 times the instructions with dim-sized arrays)
+  !> that gfortran keeps them out of stack-allocated dim-sized temporaries (measured with
+  !> callgrind: the Eq. 6 Laplacian took 1.2 times the instructions with dim-sized arrays)
   integer(i8), parameter, public :: max_dim = 3_i8
 
   !> info codes returned by every kernel (0 = success); mps_api's api_constants exports them and

@@ -16,8 +16,8 @@
 !> - rates, sum_j -re (r_j - r_i) . (u_j - u_i) / r_ij^3 (rate_pair_sum): Dn/Dt (Eq. 25), its
 !>   lattice-normalised variant and the HS source (Eq. 26, in mps_ppe);
 !> - strain-based viscosity (strain_pair_sum): Eqs. 15-18 and the lattice-normalised variant;
-!> - neighbour counts and the concentration gradient of particle shifting (issue 12, not in the
-!>   paper): Tanaka & Masunaga (2010), Lind et al. (2012).
+!> - neighbour counts and the concentration gradient of particle shifting (not in the paper):
+!>   Tanaka & Masunaga (2010), Lind et al. (2012).
 !> Merging families further (the number density into the Laplacian loop with m = 0, the rate
 !> into the strain loop behind a branch) was measured 5-10 % slower on those kernels.
 module mps_operators
@@ -249,7 +249,7 @@ contains
     call pressure_pair_sum(dim, n, pos, p, 1.0_dp, 0.0_dp, nnz, offsets, indices, re, n0, grad, info)
   end subroutine gradient_cmps_corrected
 
-  !> First-order consistent gradient (a variant, not in the paper; issue 12): Eq. 4 with
+  !> First-order consistent gradient (a variant, not in the paper): Eq. 4 with
   !> p-hat_i = p_i, <grad p>_i = Ds/n0 sum_j (p_j - p_i) / |r_ij|^2 (r_j - r_i) w(r_ij).
   !> A constant pressure gives exactly 0 on any distribution, and with the corrective matrix of
   !> mps_gradient_correction in place of Ds/n0 a linear pressure gives its gradient exactly. The
@@ -387,7 +387,7 @@ contains
     visc = 2.0_dp * nu / n_s * visc
   end subroutine viscous_sbv_normalised
 
-  ! ---- free surface and shifting (issue 12; not in Gotoh & Khayyer 2008) ----------------------
+  ! ---- free surface and shifting (not in Gotoh & Khayyer 2008) ------------------------------
 
   !> Neighbour count N_i = #{j : 0 < r_ij < re}, the second free-surface criterion of Tanaka &
   !> Masunaga (2010): a sheared interior particle keeps its neighbours while its number density

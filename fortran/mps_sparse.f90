@@ -1,4 +1,4 @@
-!> Sparse linear algebra for the PPE solve (issue 15): the CSR product and the l1-Jacobi smoother
+!> Sparse linear algebra for the PPE solve: the CSR product and the l1-Jacobi smoother
 !> that the CG and the fine level of its multigrid preconditioner use, threaded over rows.
 !> Each row is summed by one thread in the stored order of its entries (gather only, no shared
 !> accumulator), so the results are the same bit for bit at any thread count, and equal to

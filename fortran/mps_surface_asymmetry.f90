@@ -1,4 +1,4 @@
-!> The particle-distribution (asymmetry) free-surface criterion (issue 12; after Khayyer, Gotoh &
+!> The particle-distribution (asymmetry) free-surface criterion (after Khayyer, Gotoh &
 !> Shao 2009, Applied Ocean Research 31, 111-131): a particle whose number density is low is a
 !> free-surface particle only if its neighbours also lie to one side of it.
 module mps_surface_asymmetry

@@ -1,4 +1,4 @@
-!> Free-surface stabilisation by virtual surface particles (issue 12; after Shibata, Masaie, Kondo,
+!> Free-surface stabilisation by virtual surface particles (after Shibata, Masaie, Kondo,
 !> Murotani & Koshizuka 2015, Comput. Part. Mech. 2, 91-108). What is public of that paper here is
 !> its abstract: the free-surface condition of the PPE is put on virtual particles assumed over the
 !> surface, whose pressure is known, instead of on the surface particles. Its formulas were not
@@ -22,7 +22,7 @@
 !>   particles within re_n. The flat-surface value V_flat = sum w over the lattice points above a
 !>   particle of a flat lattice surface (last coordinate > 0, r < re) is what a particle on a flat
 !>   lattice surface lacks, so n* + V_flat = n0 there. V_flat alone (for every surface row) was
-!>   tried first and measured unstable (issue 12, still tank, cmps, dx = H/10 and H/20: particles
+!>   tried first and measured unstable (still tank, cmps, dx = H/10 and H/20: particles
 !>   left the tank within 0.1 s): the n* < beta n0 criterion also flags particles whose deficit
 !>   n0 - n*_i is far smaller than V_flat (the first layer of a disordered surface, 3 % short of n0
 !>   against V_flat = 32 % in 2-D at re = 2.1 l0; a surface particle beside a wall that rises above
