@@ -3,6 +3,7 @@ neighbour list type. Pure NumPy: importable without the compiled extension."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +44,7 @@ def float_vector(name: str, value) -> np.ndarray:
 def positive(name: str, value) -> float:
     """A positive, finite float, or a ValueError naming the parameter."""
     number = float(value)
-    if not (np.isfinite(number) and number > 0.0):
+    if not (math.isfinite(number) and number > 0.0):
         raise ValueError(f"{name} must be positive and finite, got {value!r}")
     return number
 
