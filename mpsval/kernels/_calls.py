@@ -174,12 +174,12 @@ def check_info(kernel: str, info) -> None:
 def _outputs(kernel: str, returned):
     """The outputs before the info code, particle-major: (n,), (n, dim) or (n, dim, dim), a tuple of
     them if there are several; a non-zero info code raised."""
-    *outputs, info = returned
-    if info != 0:
-        raise KernelError(kernel, info)
-    if len(outputs) == 1:
-        return outputs[0].T if outputs[0].ndim > 1 else outputs[0]
-    return tuple(out.T if out.ndim > 1 else out for out in outputs)
+    if returned[-1] != 0:
+        raise KernelError(kernel, returned[-1])
+    if len(returned) == 2:
+        out = returned[0]
+        return out.T if out.ndim > 1 else out
+    return tuple([out.T if out.ndim > 1 else out for out in returned[:-1]])
 
 
 def call(kernel: str, **arguments):
