@@ -1,4 +1,5 @@
-"""The wrappers hand the kernels their arrays without a copy (DESIGN §2).
+"""The wrappers hand the kernels their arrays without a copy: the f2py boundary takes C-ordered
+float64 and int64 arrays as they are (docs/design.md).
 
 Builds the extension once more with -DF2PY_REPORT_ON_ARRAY_COPY=1, which makes f2py print
 "copied an array" whenever it has to copy an argument, and runs every wrapper with it.

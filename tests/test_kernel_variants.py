@@ -56,7 +56,7 @@ def test_variants_refuse_bad_constants(setup):
         fk.number_density_rate_normalised(cloud["pos"], cloud["u"], nbrs, re, n0, np.nan)
 
 
-# --- free surface and shifting (issue 12) --------------------------------------------------------
+# --- free surface and shifting ------------------------------------------------------------------
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_lattice_neighbour_count(dim):

@@ -1,4 +1,4 @@
-"""The sparse kernels of the PPE solve (mps_sparse, issue 15): the CSR product equal bit for bit
+"""The sparse kernels of the PPE solve (mps_sparse): the CSR product equal bit for bit
 to scipy's and the same at 1 and 2 threads, the l1-Jacobi smoother against its NumPy twin, and
 the checks of the matrix they take."""
 
