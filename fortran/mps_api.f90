@@ -1,7 +1,8 @@
 !> The f2py boundary of mpsval: flat subroutines with explicit shapes, real(c_double) and
 !> integer(c_int64_t) arguments only, and an info code instead of any stop. Positions arrive as
 !> pos(dim, n), the Fortran view of a C-ordered (n, dim) NumPy array; neighbour lists are CSR
-!> with 0-based indices. Validation of shapes and dtypes happens in mpsval/kernels/compiled.py.
+!> with 0-based indices. Validation of shapes and dtypes happens in mpsval/kernels/compiled.py and
+!> its shared checks, mpsval/kernels/_calls.py.
 !> f2py needs every exported routine spelled out, so each shim is one call of the concern module
 !> named in its group, its arguments in one order: integer inputs (sizes, then integer arrays),
 !> real inputs, outputs, info. Equation numbers are those of Gotoh & Khayyer (2008) unless stated.
