@@ -123,17 +123,24 @@ def lattice_with_quadratic(dim, re_over_l0):
     return pos, phi, 2.0 * np.trace(h), inside, l0
 
 
+def hl_of_a_quadratic(dim, re_over_l0):
+    """The HL Laplacian of lattice_with_quadratic's field with each constant: {"published": ...,
+    "normalised": ...}, the exact value and the particles inside; and the two constants."""
+    pos, phi, exact, inside, l0 = lattice_with_quadratic(dim, re_over_l0)
+    re = re_over_l0 * l0
+    constants = dict(zip(("published", "normalised"), coefficients(dim, re_over_l0, l0), strict=True))
+    nbrs = fk.neighbours(pos, re)
+    return {name: fk.laplacian_hl(pos, phi, nbrs, re, c) for name, c in constants.items()}, exact, inside, constants
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("re_over_l0", RE_OVER_L0)
 def test_hl_normalised_is_exact_for_quadratics_on_the_lattice(dim, re_over_l0):
     # catches: a wrong normalising constant (factor, dimension), a wrong pair weight (power of r)
     # and a wrong sign. Off-diagonal H_ab and the linear part cancel by the lattice's symmetry,
     # the diagonal ones need C sum re/r^3 x_a^2 = 2 for each a
-    pos, phi, exact, inside, l0 = lattice_with_quadratic(dim, re_over_l0)
-    re = re_over_l0 * l0
-    _, normalised = coefficients(dim, re_over_l0, l0)
-    lap = fk.laplacian_hl(pos, phi, fk.neighbours(pos, re), re, normalised)
-    np.testing.assert_allclose(lap[inside], exact, rtol=ROUND_OFF)
+    lap, exact, inside, _ = hl_of_a_quadratic(dim, re_over_l0)
+    np.testing.assert_allclose(lap["normalised"][inside], exact, rtol=ROUND_OFF)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -142,14 +149,11 @@ def test_published_hl_ratio_is_the_ratio_of_the_constants(dim, re_over_l0):
     # catches: a published constant other than (5 - D)/n0. On the lattice the published form is
     # the normalised one times C_published / C_normalised = (5 - D) re sum 1/r / (2D n0), here from
     # lattice sums counted by hand; it tends to (5 - D)/2 in the continuum, so 2-D stays above 1.5
-    pos, phi, exact, inside, l0 = lattice_with_quadratic(dim, re_over_l0)
-    re = re_over_l0 * l0
-    published, normalised = coefficients(dim, re_over_l0, l0)
-    lap = fk.laplacian_hl(pos, phi, fk.neighbours(pos, re), re, published)
+    lap, exact, inside, constants = hl_of_a_quadratic(dim, re_over_l0)
     n0, sum_inv_r = lattice_sums_by_hand(dim, re_over_l0)  # l0 = 1: re sum 1/r and n0 do not depend on l0
     ratio = (5 - dim) * re_over_l0 * sum_inv_r / (2 * dim * n0)
-    assert published / normalised == pytest.approx(ratio, rel=ROUND_OFF)
-    np.testing.assert_allclose(lap[inside] / exact, ratio, rtol=ROUND_OFF)
+    assert constants["published"] / constants["normalised"] == pytest.approx(ratio, rel=ROUND_OFF)
+    np.testing.assert_allclose(lap["published"][inside] / exact, ratio, rtol=ROUND_OFF)
     if dim == 2:
         assert ratio > 1.5
 
