@@ -32,7 +32,7 @@ def command_vv(args: argparse.Namespace) -> int:
 
     if args.data_dir is not None and not args.data_dir.is_dir():
         raise UsageError(f"data directory {args.data_dir} does not exist")
-    workers = campaign.Workers(args.scheduler, args.workers, args.threads)
+    workers = campaign.Workers(args.scheduler, args.workers, usable_threads(args.threads, "vv"))
     path = campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True),
                         data_dir=args.data_dir, workers=workers)
     from mpsval.io.vv_archive import read_vv_archive
@@ -135,7 +135,8 @@ def command_run(args: argparse.Namespace) -> int:
             out = out if out is not None else Path("runs") / case.name
             case = runner.prepare(case, out, args.method, args.dx, args.t_end, _overrides(args.option))
         outcome = runner.run(case, out, resume=args.resume, extend_t_end=args.extend_t_end,
-                             checkpoint_every=args.checkpoint_every, on_leave=args.on_leave, threads=args.threads,
+                             checkpoint_every=args.checkpoint_every, on_leave=args.on_leave,
+                             threads=usable_threads(args.threads, "run"),
                              argv=sys.argv, max_steps=args.max_steps, check_memory=not args.ignore_memory_check)
     except (CaseFileError, OptionError, ValueError) as error:
         raise UsageError(str(error)) from error
@@ -196,6 +197,20 @@ class UsageError(Failure):
 
     def __init__(self, message: str):
         super().__init__(message, 2)
+
+
+def usable_threads(requested: int | None, command: str) -> int | None:
+    """``--threads`` capped at the cores this process may run on: OpenMP with many more threads than
+    cores only slows the kernels, and with tens of thousands its thread stacks crash the process. A
+    cap is said on stderr."""
+    if requested is None:
+        return None
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if requested <= cores:
+        return requested
+    print(f"mpsval {command}: warning: --threads {requested} is more than the {cores} core(s) here; using {cores}",
+          file=sys.stderr)
+    return cores
 
 
 def positive_int(text: str) -> int:

@@ -160,3 +160,15 @@ def test_report_of_a_bad_vv_archive_is_one_line(tmp_path, content):
                             text=True, check=False)
     assert result.returncode == 1 and result.stderr.count("\n") == 1 and "Traceback" not in result.stderr, result.stderr
     assert "is not a readable V&V archive" in result.stderr, result.stderr  # not "unexpected ..."
+
+
+def test_threads_beyond_the_cores_are_capped_with_a_warning(case_file, tmp_path):
+    # the bug: --threads 100000 ended in a segmentation fault with nothing printed (the OpenMP thread
+    # stacks), leaving a run directory that neither a rerun nor a resume accepted. In a process of
+    # its own, so that a crash fails the test instead of the test runner
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "mpsval.cli", "run", str(case_file), "--out", str(out),
+                             "--t-end", "0.005", "--threads", "100000"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "mpsval run: warning: --threads 100000 is more than the" in result.stderr
+    assert ra.archive_counts(out)["snapshots"] >= 1
