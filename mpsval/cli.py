@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -345,10 +346,17 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs one command; every error is one line on stderr: exit 2 for bad input, 1 for a
-    failure, 130 / 143 for SIGINT / SIGTERM, and a traceback only with --debug."""
+    failure, 130 / 143 for SIGINT / SIGTERM, 141 (SIGPIPE's) without a word when the reader of stdout
+    has gone, and a traceback only with --debug."""
     args = parser().parse_args(argv)
     try:
-        return args.handler(args)
+        status = args.handler(args)
+        sys.stdout.flush()  # a closed pipe shows here rather than in the interpreter's shutdown
+        return status
+    except BrokenPipeError:
+        # the reader of stdout has gone (`mpsval info RUN | head -1`): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except Failure as error:
         print(f"mpsval {args.command}: {error}", file=sys.stderr)
         return error.exit_code

@@ -172,3 +172,14 @@ def test_threads_beyond_the_cores_are_capped_with_a_warning(case_file, tmp_path)
     assert result.returncode == 0, result.stderr
     assert "mpsval run: warning: --threads 100000 is more than the" in result.stderr
     assert ra.archive_counts(out)["snapshots"] >= 1
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    # the bug: `mpsval info RUN | head -1` printed "unexpected BrokenPipeError". The pipe is closed
+    # before the command writes, so that its first line already finds no reader
+    process = subprocess.Popen([sys.executable, "-m", "mpsval.cli", "cases"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    process.stdout.close()
+    stderr = process.stderr.read()
+    assert process.wait(timeout=60) == 141
+    assert stderr == ""
