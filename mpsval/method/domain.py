@@ -26,7 +26,6 @@ class DomainGuard:
         if on_leave not in ON_LEAVE:
             raise ValueError(f"on_leave = {on_leave!r}; choose one of {', '.join(ON_LEAVE)}")
         self.bounds = np.array(bounds, dtype=np.float64)
-        self.on_leave = on_leave
         self.stops = on_leave == "stop"
         self.inactive = np.zeros(n_fluid, dtype=bool)
         self.frozen_pos = np.zeros((n_fluid, dim))

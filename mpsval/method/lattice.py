@@ -27,8 +27,6 @@ class ReferenceLattice:
 
     dim: int
     l0: float
-    re_n_over_l0: float
-    re_lap_over_l0: float
     #: re_n and re_lap in metres
     re_n: float
     re_lap: float
@@ -52,7 +50,7 @@ class ReferenceLattice:
     def build(cls, dim: int, l0: float, re_n_over_l0: float, re_lap_over_l0: float) -> ReferenceLattice:
         n0_n, _ = fk.reference_lattice(dim, re_n_over_l0, l0)
         n0_lap, lam = fk.reference_lattice(dim, re_lap_over_l0, l0)
-        return cls(dim, l0, re_n_over_l0, re_lap_over_l0, re_n_over_l0 * l0, re_lap_over_l0 * l0, n0_n, n0_lap, lam,
+        return cls(dim, l0, re_n_over_l0 * l0, re_lap_over_l0 * l0, n0_n, n0_lap, lam,
                    fk.lattice_inverse_distance_sum(dim, re_n_over_l0, l0),
                    fk.lattice_inverse_distance_sum(dim, re_lap_over_l0, l0),
                    fk.lattice_neighbour_count(dim, re_n_over_l0), fk.lattice_surface_asymmetry(dim, re_n_over_l0),

@@ -72,11 +72,12 @@ class PhaseTimer:
 @dataclass(frozen=True)
 class Classification:
     """The particles' parts in one step's PPE: number density n* (Eq. 8), the free-surface
-    criterion's roles (``role``), the surface rows that virtual particles turn into unknowns
-    (``surface``), and the roles of the PPE itself (``ppe_role``, ``unknown``)."""
+    criterion's roles (``role``) and its free-surface flags, the surface rows that virtual particles
+    turn into unknowns (``surface``), and the roles of the PPE itself (``ppe_role``, ``unknown``)."""
 
     number_density: np.ndarray
     role: np.ndarray
+    free_surface: np.ndarray
     surface: np.ndarray
     ppe_role: np.ndarray
     unknown: np.ndarray
@@ -109,7 +110,6 @@ class Simulation:
         self.n_pressure = self.particles.n_pressure
         self.guard = DomainGuard(case.domain_bounds(), case.on_leave if on_leave is None else on_leave, self.n_fluid,
                                  self.dim)
-        self.on_leave = self.guard.on_leave
         self.time = 0.0
         self.step_index = 0
         # time = origin_time + (step - origin_step) * dt while dt stays the same, so that a run at
@@ -124,7 +124,7 @@ class Simulation:
         self.gravity = np.array(case.gravity[: self.dim], dtype=np.float64)
         self.walls = MovingWalls(moving_walls(case), self.particles.moving_block, self.particles.pos)
         self.walls.place(self.particles.pos, self.particles.vel, self.time)
-        self.cache = NeighbourCache(options.re_max_over_l0 * dx, options.re_n_over_l0 * dx,
+        self.cache = NeighbourCache(max(self.lattice.re_n, self.lattice.re_lap), self.lattice.re_n,
                                     options.neighbour_skin_over_l0 * dx, self.n_pressure)
         self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
         self.number_density = np.zeros(self.particles.n)
@@ -160,7 +160,7 @@ class Simulation:
         cache keeps the run's own lists, and so the run, as they were."""
         lists, _ = self.cache.fresh().get(self.particles.pos)
         flags = self.classify(self.particles.pos, lists)
-        self.number_density, self.free_surface = flags.number_density, flags.role == ROLE_DIRICHLET
+        self.number_density, self.free_surface = flags.number_density, flags.free_surface
 
     def solid_gravity(self, t) -> np.ndarray:
         """The g of the Neumann wall condition at time t: the case's, or per particle g - d''(t) on
@@ -193,7 +193,7 @@ class Simulation:
         with timer("operators"):
             p = self.correct(pos, vel, p, lists, flags.role, dt, time_new)
             # from the corrected positions, with this step's surface flags
-            stages.shifting.shift(pos, vel, flags.role == ROLE_DIRICHLET, dt, self.cache, self.n_fluid)
+            stages.shifting.shift(pos, vel, flags.free_surface, dt, self.cache, self.n_fluid)
         with timer("python"):
             self.commit(pos, vel, p, flags, dt)
         return StepStats(self.step_index, self.time, dt, solution.iterations, solution.residual,
@@ -220,7 +220,7 @@ class Simulation:
         stages.walls.exclude_solids(role, kind)
         surface = stages.stabilisation.surface_rows(role, kind)
         ppe_role = np.where(surface, ROLE_UNKNOWN, role)
-        return Classification(number_density, role, surface, ppe_role, ppe_role == ROLE_UNKNOWN)
+        return Classification(number_density, role, role == ROLE_DIRICHLET, surface, ppe_role, ppe_role == ROLE_UNKNOWN)
 
     def source(self, pos, vel, lists: NeighbourLists, flags: Classification, start, dt: float) -> np.ndarray:
         """The PPE source of every particle, completed by the virtual particles and compensated."""
@@ -284,7 +284,7 @@ class Simulation:
             self.max_acceleration = float(np.sqrt((change**2).sum(axis=1)).max(initial=0.0)) / dt
         part.pos, part.vel, part.p = pos, vel, p
         self.number_density = flags.number_density
-        self.free_surface = flags.role == ROLE_DIRICHLET
+        self.free_surface = flags.free_surface
         self._advance_clock(dt)
         self.guard.check(part, self.step_index, self.time)
 
