@@ -4,13 +4,14 @@
 # gravity, the elliptic drop. Rows go to $OUT/pressure_<case>.csv keyed by preset and options; the
 # metrics and targets are those of benchmarks/pressure.py (docs/methods.md cites the rows).
 #
-#   OMP_NUM_THREADS=1 sh benchmarks/clean_start_diagnosis.sh [tank|wave|drop ...]   # OUT=reports/bench/clean_start
+#   OMP_NUM_THREADS=1 sh benchmarks/clean_start_diagnosis.sh [start|tank|wave|drop ...]   # OUT=reports/bench/clean_start
 #
-# About 1 h (tank), 1.5 h (wave) and 5 min (drop) on one core; each case may run alone (each writes its own file).
+# About 1 min (start: the tank's first three steps), 1 h (tank), 1.5 h (wave) and 5 min (drop) on one
+# core; each case may run alone (each writes its own file).
 set -e
 OUT=${OUT:-reports/bench/clean_start}
 PYTHON=${PYTHON:-.venv/bin/python}
-CASES=${*:-tank wave drop}
+CASES=${*:-start tank wave drop}
 NEW=cmps-hs-hl-wc-asym-vp-shift
 # gravity in the pressure with what it needs (Neumann walls, no surface stabilisation), the surface
 # at half a spacing, the rate form of the compressibility and the density error off the cut supports
@@ -21,6 +22,20 @@ run() {  # run CASE "PRESET ..." [--set key=value ...]; the presets and the sett
     case=$1; presets=$2; shift 2
     # shellcheck disable=SC2086
     $PYTHON benchmarks/pressure.py --case "$case" --presets $presets --out "$OUT" $*
+}
+
+start_rows() {  # what balances gravity in the first steps from rest, one factor at a time
+    run start "mps cmps cmps-hs $NEW"
+    run start cmps-hs --set density_error_weight=0
+    run start cmps-hs --set wall_pressure=neumann
+    run start cmps-hs --set wall_pressure=neumann --set density_error_weight=0
+    run start cmps-hs --set laplacian=hl-normalised
+    run start cmps-hs --set surface_pressure=half-spacing
+    run start cmps-hs --set compressibility_form=rate
+    run start mps --set density_relaxation=1
+    run start $NEW --set compressibility=0.45e-9
+    run start $NEW --set compressibility_form=rate
+    run start $NEW $PRESSURE --set gradient=difference --set density_error_weight=0
 }
 
 wave_rows() {  # the wave's one-factor rows (four periods at 50 particles per depth cost 5-10 min each)

@@ -17,8 +17,14 @@ dx = H/40, from rest to t = 2 s, window 1-2 s:
 - rms speed at 2 s over sqrt(g H) (``rms_speed``), target <= 1e-3; the largest over every output
   from rest (``rms_speed_max``, the start-up shock), target <= 5e-3; and at 0.1 s (``rms_speed_0.1``),
   reported;
+- the first steps' balance: the interior's pressure gradient over rho g after each of the first
+  three steps (``gradient_ratio_1`` to ``_3``, ``hydrostatic_gradient_ratio`` over the fluid more
+  than H/4 from the walls, the bed and the surface), reported; 1 for a start that holds the water
+  up from the first step, (ratio - 1) g the acceleration it gives the water otherwise;
 - spurious free surface (``spurious_free_surface`` with re_n), mean over the window's snapshots,
   target <= 0.01.
+
+``start``: the tank's first steps alone, its three ``gradient_ratio`` columns (a few seconds a row).
 
 ``drop``: the built-in ``elliptic-drop`` (Monaghan 1994; exact solution in
 mpsval/vv/elliptic_drop.py), dx = 5 mm, 0-0.05 s, snapshots every 1 ms:
@@ -131,15 +137,56 @@ TANK_TARGETS = (
 )
 
 
-def run_tank(options, dx: float | None, _data_dir) -> dict:
+FIRST_STEPS = 3
+
+
+def first_steps_gradient_ratios(case, options, dx: float) -> dict:
+    """``gradient_ratio_k``, k = 1..FIRST_STEPS: the pressure gradient over rho g of the fluid more
+    than a quarter of the height from every boundary, after the k-th step from rest."""
+    from mpsval.method.step import Simulation, SimulationError
+    from mpsval.vv import metrics
+
+    simulation = Simulation(case, options, dx)
+    start = simulation.particles.pos[: simulation.n_fluid]
+    width = np.ptp(start[:, 0])
+    interior = ((np.abs(start[:, 0] - start[:, 0].mean()) < width / 4)
+                & (np.abs(start[:, -1] - TANK_HEIGHT / 2) < TANK_HEIGHT / 4))
+    g = float(np.linalg.norm(case.gravity))
+    ratios = {}
+    for step in range(1, FIRST_STEPS + 1):
+        try:
+            simulation.step()
+        except SimulationError:
+            break
+        particles = simulation.particles
+        ratios[f"gradient_ratio_{step}"] = metrics.hydrostatic_gradient_ratio(
+            particles.pos[: simulation.n_fluid][interior, -1], particles.p[: simulation.n_fluid][interior], case.rho, g)
+    return ratios
+
+
+def _tank_case():
     from mpsval.cases.builtin import builtin_case
+
+    return dataclasses.replace(builtin_case("hydrostatic"), t_end=TANK_T_END, output_interval=0.05)
+
+
+def run_start(options, dx: float | None, _data_dir) -> dict:
+    """The tank's first steps only (seconds per row): their gradient ratios, reported."""
+    dx = TANK_HEIGHT / 40 if dx is None else dx
+    start = time.perf_counter()
+    ratios = first_steps_gradient_ratios(_tank_case(), options, dx)
+    return {"error": "" if len(ratios) == FIRST_STEPS else "failed in the first steps",
+            "seconds": time.perf_counter() - start, "steps": FIRST_STEPS, "dx": dx, **ratios}
+
+
+def run_tank(options, dx: float | None, _data_dir) -> dict:
     from mpsval.kernels.constants import KIND_FLUID, KIND_WALL
     from mpsval.vv import metrics
 
-    case = dataclasses.replace(builtin_case("hydrostatic"), t_end=TANK_T_END, output_interval=0.05)
+    case = _tank_case()
     dx = TANK_HEIGHT / 40 if dx is None else dx
     result, row = _simulate(case, options, dx, TANK_T_END)
-    row["dx"] = dx
+    row = {**row, "dx": dx, **first_steps_gradient_ratios(case, options, dx)}
     if result is None:
         return row
     g = float(np.linalg.norm(case.gravity))
@@ -319,7 +366,9 @@ def run_wave(options, dx: float | None, _data_dir) -> dict:
 
 CASES: dict[str, tuple[Callable, tuple[Target, ...]]] = {
     "tank": (run_tank, TANK_TARGETS), "drop": (run_drop, DROP_TARGETS), "lobovsky": (run_lobovsky, LOBOVSKY_TARGETS),
-    "wave": (run_wave, WAVE_TARGETS)}
+    "wave": (run_wave, WAVE_TARGETS), "start": (run_start, ())}
+#: the columns each case prints beside its targets
+REPORTED: dict[str, tuple[str, ...]] = {"start": tuple(f"gradient_ratio_{k}" for k in range(1, FIRST_STEPS + 1))}
 
 
 def parse_setting(text: str) -> tuple[str, object]:
@@ -333,13 +382,14 @@ def parse_setting(text: str) -> tuple[str, object]:
 
 
 def print_table(case: str, rows: list[dict], targets: tuple[Target, ...]) -> None:
-    titles = ["preset", "options"] + [t.title for t in targets] + ["steps", "us/pstep"]
+    reported = REPORTED.get(case, ())
+    titles = ["preset", "options"] + [t.title for t in targets] + list(reported) + ["steps", "us/pstep"]
     widths = [max(len(t), 10) for t in titles]
     widths[0], widths[1] = 22, max([7] + [len(r["options"]) for r in rows])
     print(f"\n{case}")
     print("  ".join(f"{t:>{w}}" for t, w in zip(titles, widths, strict=True)))
-    print("  ".join(f"{t:>{w}}" for t, w in zip(["target", ""] + [t.describe() for t in targets] + ["", ""], widths,
-                                                   strict=True)))
+    print("  ".join(f"{t:>{w}}" for t, w in zip(["target", ""] + [t.describe() for t in targets] + [""] * len(reported)
+                                                   + ["", ""], widths, strict=True)))
     for row in rows:
         if row.get("error"):
             print(f"{row['preset']:>{widths[0]}}  {row['options']:>{widths[1]}}  failed: {row['error']}")
@@ -349,7 +399,8 @@ def print_table(case: str, rows: list[dict], targets: tuple[Target, ...]) -> Non
             value = row.get(t.column, math.nan)
             shown = f"{value:.3g}" if t.rule != "frac" else f"{value:.3g}/{row.get(t.reference, math.nan):.3g}"
             cells.append(f"{shown} {'met' if t.met(row) else 'MISSED'}")
-        cells += [str(int(row["steps"])), f"{row['us_per_particle_step']:.1f}"]
+        cells += [f"{row.get(column, math.nan):.3f}" for column in reported]
+        cells += [str(int(row["steps"])), f"{row.get('us_per_particle_step', math.nan):.1f}"]
         print("  ".join(f"{c:>{w}}" for c, w in zip(cells, widths, strict=True)))
 
 

@@ -78,6 +78,16 @@ def test_hydrostatic_field_error_of_a_known_bias():
     assert m.hydrostatic_field_error(z, rho * g * (height - z), rho, g, height) == pytest.approx(0.0, abs=1e-15)
 
 
+def test_hydrostatic_gradient_ratio_ignores_the_offset_and_the_noise_of_zero_mean():
+    rho, g = 1000.0, 9.81
+    z = np.repeat(np.linspace(0.0, 0.2, 21), 2)
+    # 1.16 rho g, the first-step slope of cmps-hs on the still tank, an offset and an alternating
+    # noise that is orthogonal to z
+    noise = 0.01 * rho * g * np.tile([1.0, -1.0], 21)
+    p = 1.16 * rho * g * (0.15 - z) + noise
+    assert m.hydrostatic_gradient_ratio(z, p, rho, g) == pytest.approx(1.16, rel=1e-12)
+
+
 def test_hydrostatic_field_error_of_alternating_noise():
     rho, g, height = 1000.0, 9.81, 0.3
     z = np.linspace(0.0, 0.3, 1000)

@@ -113,6 +113,16 @@ def hydrostatic_field_error(z, p, rho: float, g: float, height: float, z_bottom:
     return float(np.sqrt(np.mean(((p - rho * g * (height - (z - z_bottom))) / scale) ** 2)))
 
 
+def hydrostatic_gradient_ratio(z, p, rho: float, g: float) -> float:
+    """The least-squares slope -dp/dz of ``p`` against ``z`` over the particles given, over rho g:
+    1 for a hydrostatic field whatever its offset, the ratio of the pressure gradient to the weight it
+    has to hold (pass the interior fluid of one step: a start from rest that gives other than 1
+    accelerates the water at (ratio - 1) g)."""
+    z = np.asarray(z, dtype=np.float64)
+    p = np.asarray(p, dtype=np.float64)
+    return float(-np.polyfit(z, p, 1)[0] / (rho * g))
+
+
 def largest_angular_gap(pos_targets, pos_all, radius: float) -> np.ndarray:
     """For every target point, the largest empty angular sector (radians, 0..2 pi) between the
     directions to the other points of ``pos_all`` within ``radius`` (2-D). 2 pi when it has no
