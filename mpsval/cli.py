@@ -1,6 +1,6 @@
 """The `mpsval` command line (its contract: docs/design.md): one subcommand per function below.
 
-    mpsval cases                                                     built-in cases
+    mpsval cases [--show NAME]                                       built-in cases, or one's case file
     mpsval run CASE [--method PRESET] [--dx L0] [--t-end T] [--out DIR] [--threads N] [--resume]
     mpsval info RUN_DIR                                              provenance and summary of a run
     mpsval export-vtk RUN_DIR [--every K]                            ParaView .vtp files + .pvd index
@@ -64,8 +64,14 @@ def command_report(args: argparse.Namespace) -> int:
 
 
 def command_cases(args: argparse.Namespace) -> int:
-    from mpsval.cases.builtin import descriptions
+    from mpsval.cases.builtin import builtin_names, builtin_path, descriptions
 
+    if args.show is not None:
+        if args.show not in builtin_names():
+            raise UsageError(f"--show {args.show!r} is no built-in case; built-in cases: {', '.join(builtin_names())}")
+        # the file's own text, comments and all: what a user copies to start a case of their own
+        sys.stdout.write(builtin_path(args.show).read_text(encoding="utf-8"))
+        return 0
     for name, description in descriptions().items():
         print(f"{name:<22} {description}")
     return 0
@@ -249,8 +255,10 @@ def _add_run_commands(commands) -> None:
     from mpsval.cases import ON_LEAVE
     from mpsval.method.options import PRESETS
 
-    cases = commands.add_parser("cases", help="list the built-in cases", description="Built-in cases with a one-line "
-                                "description; each is a case file shipped in mpsval/cases/.")
+    cases = commands.add_parser("cases", help="list the built-in cases, or print one's case file",
+                                description="Built-in cases with a one-line description; each is a case file "
+                                            "shipped in mpsval/cases/NAME/NAME.toml.")
+    cases.add_argument("--show", metavar="NAME", help="print the case file of the built-in case NAME")
     cases.set_defaults(handler=command_cases)
 
     run = commands.add_parser("run", help="run a case into a run directory",

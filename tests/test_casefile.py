@@ -4,10 +4,11 @@ import os
 import subprocess
 import sys
 import textwrap
+import tomllib
 
 import pytest
 
-from mpsval.cases.builtin import builtin_case, builtin_names
+from mpsval.cases.builtin import builtin_case, builtin_names, builtin_path
 from mpsval.cases.schema import CaseFileError, case_to_toml, load_case, parse_case
 from mpsval.cli import main
 
@@ -173,3 +174,10 @@ def test_fifo_is_refused_without_reading(tmp_path):
 def test_parse_case_refuses_bad_types_directly():
     with pytest.raises(CaseFileError, match="tank must be a table"):
         parse_case({"name": "x", "dx": 0.1, "t_end": 1.0, "tank": 3, "fluid": []})
+
+
+def test_cases_show_prints_the_builtin_file_that_loads_as_the_builtin_case(capsys):
+    assert main(["cases", "--show", "hydrostatic"]) == 0
+    shown = capsys.readouterr().out
+    assert shown == builtin_path("hydrostatic").read_text(encoding="utf-8")
+    assert parse_case(tomllib.loads(shown)) == builtin_case("hydrostatic")

@@ -8,6 +8,7 @@ import pytest
 from test_run_archive import SMALL_CASE
 
 from mpsval import runner
+from mpsval.cases.builtin import builtin_names
 from mpsval.cli import main
 from mpsval.io import run_archive as ra
 
@@ -58,6 +59,8 @@ BAD_INPUT = {
     "plot into a file": (["plot", "{run}", "--out", "{case}"], "exists and is not a directory"),
     "export-vtk into a file": (["export-vtk", "{run}", "--out", "{case}"], "exists and is not a directory"),
     "unknown subcommand": (["frobnicate"], "invalid choice"),
+    "cases --show of a name that is no built-in case": (
+        ["cases", "--show", "tanc"], f"--show 'tanc' is no built-in case; built-in cases: {', '.join(builtin_names())}"),
 }
 
 
