@@ -16,7 +16,7 @@ export PATH := $(BIN):$(PATH)
 # spinning OpenMP threads make 2 threads slower than 1 on a busy machine
 export OMP_WAIT_POLICY ?= passive
 
-.PHONY: all test lint vv bench bench-peer clean gfortran chromium install
+.PHONY: all test lint docs vv bench bench-peer clean gfortran chromium install
 
 all: test
 
@@ -64,6 +64,10 @@ lint: $(STAMP)
 	$(BIN)/python -S -c "import sys; sys.path[:0] = ['$(CURDIR)', '$$site']; \
 	  from importlinter.cli import lint_imports_command; sys.argv = ['lint-imports', '--no-cache']; \
 	  sys.exit(lint_imports_command())"
+
+# docs/case-file.md from the case-file schema (tests/test_casefile.py fails when it is out of date)
+docs: $(STAMP)
+	$(BIN)/python -m mpsval.cases.schema_doc docs/case-file.md
 
 # one worker per core; the tests that share the session's V&V run stay on one worker (tests/conftest.py)
 test: lint | chromium

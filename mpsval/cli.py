@@ -257,7 +257,7 @@ def _add_run_commands(commands) -> None:
 
     cases = commands.add_parser("cases", help="list the built-in cases, or print one's case file",
                                 description="Built-in cases with a one-line description; each is a case file "
-                                            "shipped in mpsval/cases/NAME/NAME.toml.")
+                                            "shipped in mpsval/cases/NAME/NAME.toml (its keys: docs/case-file.md).")
     cases.add_argument("--show", metavar="NAME", help="print the case file of the built-in case NAME")
     cases.set_defaults(handler=command_cases)
 

@@ -5,12 +5,16 @@ import subprocess
 import sys
 import textwrap
 import tomllib
+from pathlib import Path
 
 import pytest
 
+from mpsval.cases import schema, schema_doc
 from mpsval.cases.builtin import builtin_case, builtin_names, builtin_path
 from mpsval.cases.schema import CaseFileError, case_to_toml, load_case, parse_case
 from mpsval.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
 
 VALID = textwrap.dedent("""
     name = "box"
@@ -67,6 +71,9 @@ MALFORMED = {
     "block thinner than dx": (edit("z1 = 0.2", "z1 = 0.005"), "fluid[0] holds no particle at dx = 0.02"),
     "gauge outside the domain": (edit("position = [0.1, 0.0]", "position = [5.0, 0.0]"),
                                  "gauge 'bottom' at (5, 0) lies outside the domain"),
+    "gauge radius above its range": (edit("position = [0.1, 0.0]", "position = [0.1, 0.0]\nradius_over_l0 = 20.0"),
+                                     "gauge[0].radius_over_l0 = 20 is out of range; allowed gauge[0].radius_over_l0 > 0 "
+                                     "and <= 10"),
     "gauge position of 3 numbers": (edit("position = [0.1, 0.0]", "position = [0.1, 0.0, 0.0]"),
                                     "gauge[0].position must be a list of 2 numbers"),
     "unknown shape type": (edit('type = "rectangle"', 'type = "circle"'), "fluid[0].type = 'circle'; allowed: rectangle, polygon"),
@@ -181,3 +188,17 @@ def test_cases_show_prints_the_builtin_file_that_loads_as_the_builtin_case(capsy
     shown = capsys.readouterr().out
     assert shown == builtin_path("hydrostatic").read_text(encoding="utf-8")
     assert parse_case(tomllib.loads(shown)) == builtin_case("hydrostatic")
+
+
+def test_case_file_document_is_the_one_the_schema_generates():
+    # catches: a key, default, unit or range changed in the schema and not in the document
+    document = (ROOT / "docs" / "case-file.md").read_text(encoding="utf-8")
+    assert document == schema_doc.markdown(), (
+        "docs/case-file.md differs from what mpsval/cases/schema.py generates: regenerate it with "
+        f"`{schema_doc.REGENERATE}` (python -m mpsval.cases.schema_doc docs/case-file.md)")
+
+
+def test_a_key_without_doc_stops_the_document_generator(monkeypatch):
+    monkeypatch.setitem(schema.TANK_SCHEMA, "depth", schema.Field(schema.POSITIVE, default=1.0, unit="m"))
+    with pytest.raises(ValueError, match=r"tank\.depth has no doc"):
+        schema_doc.markdown()

@@ -5,6 +5,9 @@ must be finite and inside its range, and the geometry is checked as a whole (flu
 tank, no overlapping blocks, gauges inside the domain, at least one fluid particle at dx) before
 anything is written. Errors are :class:`CaseFileError` with a message that names the field and
 the allowed values.
+
+Each table is a dict of :class:`Field`: its :class:`Check`, default, unit and meaning. The case-file
+document docs/case-file.md is generated from these (mpsval.cases.schema_doc, ``make docs``).
 """
 
 from __future__ import annotations
@@ -30,31 +33,64 @@ class CaseFileError(ValueError):
 
 
 @dataclass(frozen=True)
+class Check:
+    """A value check: ``function(name, value)`` returns the value as the case holds it or raises
+    CaseFileError; ``type`` and ``allowed`` say in words what it accepts (for the document)."""
+
+    function: Callable[[str, Any], Any]
+    type: str
+    allowed: str = ""
+
+    def __call__(self, name: str, value: Any) -> Any:
+        return self.function(name, value)
+
+
+def _accepts(type_: str, allowed: str = "") -> Callable[[Callable[[str, Any], Any]], Check]:
+    """Decorator: the check function as a Check of that type and allowed range."""
+    return lambda function: Check(function, type_, allowed)
+
+
+@dataclass(frozen=True)
 class Field:
-    check: Callable[[str, Any], Any]
+    """A key of a table: its check, whether it is required or else its default, its unit and meaning,
+    and ``constraint``: a rule on it that involves other keys (checked once the table is read)."""
+
+    check: Check
     required: bool = False
     default: Any = None
+    unit: str = ""
+    doc: str = ""
+    constraint: str = ""
 
 
-def _number(low: float | None = None, high: float | None = None, strict_low: bool = False):
+def _range(low: float | None, high: float | None, strict_low: bool) -> str:
+    """The allowed range in words ('> 0 and <= 10'; '' when unbounded)."""
+    bounds = ([f"{'>' if strict_low else '>='} {low:g}"] if low is not None else []) + (
+        [f"<= {high:g}"] if high is not None else [])
+    return " and ".join(bounds)
+
+
+def _number(low: float | None = None, high: float | None = None, strict_low: bool = False) -> Check:
+    allowed = _range(low, high, strict_low)
+
     def check(name, value):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise CaseFileError(f"{name} must be a number, got {value!r}")
         value = float(value)
         if not math.isfinite(value):
             raise CaseFileError(f"{name} must be a finite number, got {value}")
-        if low is not None and (value <= low if strict_low else value < low):
-            raise CaseFileError(f"{name} = {value:g} is out of range; allowed {name} {'>' if strict_low else '>='} {low:g}"
-                                + (f" and <= {high:g}" if high is not None else ""))
-        if high is not None and value > high:
-            raise CaseFileError(f"{name} = {value:g} is out of range; allowed {name} <= {high:g}")
+        if (low is not None and (value <= low if strict_low else value < low)) or (high is not None and value > high):
+            raise CaseFileError(f"{name} = {value:g} is out of range; allowed {name} {allowed}")
         return value
-    return check
+    return Check(check, "number", allowed)
 
 
 POSITIVE = _number(0.0, strict_low=True)
+NON_NEGATIVE = _number(0.0)
+ANY_NUMBER = _number()
 
 
+@_accepts("string")
 def _text(name, value):
     if not isinstance(value, str):
         raise CaseFileError(f"{name} must be a string, got {value!r}")
@@ -63,37 +99,45 @@ def _text(name, value):
 
 #: a case name becomes the default run directory runs/NAME: a slug keeps it one path component
 CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+SLUG_RULE = ("a slug of 1 to 64 ASCII letters (A-Z, a-z), digits, '.', '_' or '-' starting with a letter or "
+             "digit")
 
 
+@_accepts("string", SLUG_RULE)
 def _slug(name, value):
     value = _text(name, value)
     if not CASE_NAME.fullmatch(value):
-        raise CaseFileError(f"{name} = {value!r} must be a slug of 1 to 64 ASCII letters (A-Z, a-z), "
-                            "digits, '.', '_' or '-' starting with a letter or digit (it names the run directory)")
+        raise CaseFileError(f"{name} = {value!r} must be {SLUG_RULE} (it names the run directory)")
     return value
 
 
-def _name(name, value):
-    value = _text(name, value)
-    if not value or any(c.isspace() for c in value):
-        raise CaseFileError(f"{name} must be a non-empty name without spaces, got {value!r}")
-    return value
+def _choice(allowed: tuple[str, ...]) -> Check:
+    def check(name, value):
+        if value not in allowed:
+            raise CaseFileError(f"{name} = {value!r}; allowed: {', '.join(allowed)}")
+        return value
+    return Check(check, "string", "one of " + ", ".join(f'"{a}"' for a in allowed))
 
 
-def _vector(length: int):
+def _vector(length: int) -> Check:
     def check(name, value):
         if not isinstance(value, list) or len(value) != length:
             raise CaseFileError(f"{name} must be a list of {length} numbers, got {value!r}")
-        return tuple(_number()(f"{name}[{k}]", v) for k, v in enumerate(value))
-    return check
+        return tuple(ANY_NUMBER(f"{name}[{k}]", v) for k, v in enumerate(value))
+    return Check(check, f"list of {length} numbers")
 
 
+PAIR = _vector(2)
+
+
+@_accepts("table")
 def _table(name, value):
     if not isinstance(value, dict):
         raise CaseFileError(f"{name} must be a table, got {value!r}")
     return value
 
 
+@_accepts("array of tables")
 def _list_of_tables(name, value):
     if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
         raise CaseFileError(f"{name} must be an array of tables ([[{name}]] blocks)")
@@ -120,47 +164,65 @@ def _fields(name: str, table: dict, schema: dict[str, Field]) -> dict[str, Any]:
     return values
 
 
-SHAPE_TYPES = ("rectangle", "polygon", "cosine-surface")
+@_accepts("list of [x, z] pairs", "at least 3, in order around a simple polygon (no two edges touch or cross) "
+          "that encloses an area")
+def _vertices(name, value):
+    if not isinstance(value, list) or len(value) < 3:
+        raise CaseFileError(f"{name} must be a list of at least 3 [x, z] pairs")
+    points = tuple(PAIR(f"{name}[{k}]", p) for k, p in enumerate(value))
+    xs, zs = np.array(points).T
+    area = 0.5 * abs(np.dot(xs, np.roll(zs, 1)) - np.dot(zs, np.roll(xs, 1)))
+    if area <= 0.0:
+        raise CaseFileError(f"{name} enclose no area")
+    crossing = _self_intersection(points)
+    if crossing is not None:
+        raise CaseFileError(f"{name} cross themselves (edges {crossing[0]} and {crossing[1]}); "
+                            "list the vertices of a simple polygon in order around it")
+    return points
 
 
-def _shape(name: str, table: dict, extra: tuple[str, ...] = ()):
-    """The shape of a block; the keys ``extra`` are allowed beside its own and left to the caller."""
+RECTANGLE_SCHEMA = {
+    "x0": Field(ANY_NUMBER, required=True, unit="m", doc="left edge"),
+    "z0": Field(ANY_NUMBER, required=True, unit="m", doc="bottom edge"),
+    "x1": Field(ANY_NUMBER, required=True, unit="m", doc="right edge", constraint="> x0"),
+    "z1": Field(ANY_NUMBER, required=True, unit="m", doc="top edge", constraint="> z0"),
+}
+POLYGON_SCHEMA = {
+    "vertices": Field(_vertices, required=True, unit="m",
+                      doc="the corners [x, z], in either orientation; the region inside them (even-odd rule)"),
+}
+COSINE_SURFACE_SCHEMA = {
+    "x0": Field(ANY_NUMBER, required=True, unit="m", doc="left end, where the cosine's phase is 0"),
+    "x1": Field(ANY_NUMBER, required=True, unit="m", doc="right end", constraint="> x0"),
+    "z0": Field(ANY_NUMBER, required=True, unit="m", doc="the bed: the fluid's lower edge"),
+    "level": Field(ANY_NUMBER, required=True, unit="m", doc="mean surface height", constraint="> z0"),
+    "amplitude": Field(NON_NEGATIVE, required=True, unit="m", doc="surface amplitude",
+                       constraint="< level - z0 (the surface stays above the bed)"),
+    "wavelength": Field(POSITIVE, required=True, unit="m", doc="surface wavelength"),
+}
+#: the keys of each shape a [[fluid]] or [[wall]] block may take, by its type
+SHAPE_SCHEMAS = {"rectangle": RECTANGLE_SCHEMA, "polygon": POLYGON_SCHEMA, "cosine-surface": COSINE_SURFACE_SCHEMA}
+SHAPE_TYPES = tuple(SHAPE_SCHEMAS)
+
+
+def _shape(name: str, table: dict, extra: dict[str, Field] | None = None):
+    """The shape of a block; the keys of ``extra`` are allowed and checked beside its own, and left
+    to the caller."""
     kind = table.get("type")
     if kind not in SHAPE_TYPES:
         raise CaseFileError(f"{name}.type = {kind!r}; allowed: {', '.join(SHAPE_TYPES)}")
-    body = {k: v for k, v in table.items() if k != "type"}
-    passed = {key: Field(lambda n, x: x) for key in extra}
+    v = _fields(name, {k: x for k, x in table.items() if k != "type"}, SHAPE_SCHEMAS[kind] | (extra or {}))
     if kind == "rectangle":
-        v = _fields(name, body, {k: Field(_number(), required=True) for k in ("x0", "z0", "x1", "z1")} | passed)
         if not (v["x1"] > v["x0"] and v["z1"] > v["z0"]):
             raise CaseFileError(f"{name} must have x1 > x0 and z1 > z0 (a positive width and height), "
                                 f"got x0={v['x0']:g}, x1={v['x1']:g}, z0={v['z0']:g}, z1={v['z1']:g}")
         return Rectangle(v["x0"], v["z0"], v["x1"], v["z1"])
     if kind == "cosine-surface":
-        return _cosine_surface(name, body, passed)
-    v = _fields(name, body, {"vertices": Field(lambda n, x: x, required=True)} | passed)
-    vertices = v["vertices"]
-    if not isinstance(vertices, list) or len(vertices) < 3:
-        raise CaseFileError(f"{name}.vertices must be a list of at least 3 [x, z] pairs")
-    points = tuple(_vector(2)(f"{name}.vertices[{k}]", p) for k, p in enumerate(vertices))
-    xs, zs = np.array(points).T
-    area = 0.5 * abs(np.dot(xs, np.roll(zs, 1)) - np.dot(zs, np.roll(xs, 1)))
-    if area <= 0.0:
-        raise CaseFileError(f"{name}.vertices enclose no area")
-    crossing = _self_intersection(points)
-    if crossing is not None:
-        raise CaseFileError(f"{name}.vertices cross themselves (edges {crossing[0]} and {crossing[1]}); "
-                            "list the vertices of a simple polygon in order around it")
-    return Polygon(points)
+        return _cosine_surface(name, v)
+    return Polygon(v["vertices"])
 
 
-COSINE_SURFACE_SCHEMA = {"x0": Field(_number(), required=True), "x1": Field(_number(), required=True),
-                         "z0": Field(_number(), required=True), "level": Field(_number(), required=True),
-                         "amplitude": Field(_number(0.0), required=True), "wavelength": Field(POSITIVE, required=True)}
-
-
-def _cosine_surface(name: str, body: dict, passed: dict[str, Field]) -> CosineSurface:
-    v = _fields(name, body, COSINE_SURFACE_SCHEMA | passed)
+def _cosine_surface(name: str, v: dict[str, Any]) -> CosineSurface:
     if not v["x1"] > v["x0"]:
         raise CaseFileError(f"{name}.x1 = {v['x1']:g} is out of range; allowed {name}.x1 > x0 = {v['x0']:g}")
     if not v["level"] > v["z0"]:
@@ -200,24 +262,40 @@ def _self_intersection(points) -> tuple[int, int] | None:
     return None
 
 
+@_accepts("list of numbers", "at least 2")
 def _numbers(name, value):
     if not isinstance(value, list) or len(value) < 2:
         raise CaseFileError(f"{name} must be a list of at least 2 numbers, got {value!r}")
-    return tuple(_number()(f"{name}[{k}]", v) for k, v in enumerate(value))
+    return tuple(ANY_NUMBER(f"{name}[{k}]", v) for k, v in enumerate(value))
 
 
+@_accepts("list of [dx, dz] pairs")
 def _pairs(name, value):
     if not isinstance(value, list):
         raise CaseFileError(f"{name} must be a list of [dx, dz] pairs, got {value!r}")
-    return tuple(_vector(2)(f"{name}[{k}]", row) for k, row in enumerate(value))
+    return tuple(PAIR(f"{name}[{k}]", row) for k, row in enumerate(value))
 
 
+#: the keys of each motion of a wall block (mpsval.cases.motion gives the formulas), by its type
 MOTION_SCHEMAS = {
-    "sinusoidal": {"amplitude": Field(_vector(2), required=True), "period": Field(POSITIVE, required=True),
-                   "phase": Field(_number(), default=0.0), "ramp": Field(_number(0.0), default=0.0)},
-    "piston": {"stroke": Field(_number(), required=True), "duration": Field(POSITIVE, required=True),
-               "direction": Field(_vector(2), required=True), "start": Field(_number(0.0), default=0.0)},
-    "table": {"time": Field(_numbers, required=True), "displacement": Field(_pairs, required=True)},
+    "sinusoidal": {
+        "amplitude": Field(PAIR, required=True, unit="m", doc="A = [ax, az]: the displacement's amplitude"),
+        "period": Field(POSITIVE, required=True, unit="s", doc="T"),
+        "phase": Field(ANY_NUMBER, default=0.0, unit="rad", doc="phi"),
+        "ramp": Field(NON_NEGATIVE, default=0.0, unit="s", doc="t_r: the duration of the ramp r(t) (0: none)"),
+    },
+    "piston": {
+        "stroke": Field(ANY_NUMBER, required=True, unit="m", doc="S: the distance travelled along the direction"),
+        "duration": Field(POSITIVE, required=True, unit="s", doc="t_d: the time the stroke takes"),
+        "direction": Field(PAIR, required=True, doc="[nx, nz]; scaled to unit length", constraint="non-zero"),
+        "start": Field(NON_NEGATIVE, default=0.0, unit="s", doc="t_s: when the stroke begins"),
+    },
+    "table": {
+        "time": Field(_numbers, required=True, unit="s", doc="the times t_k of the series",
+                      constraint="time[0] = 0, strictly increasing"),
+        "displacement": Field(_pairs, required=True, unit="m", doc="d_k = [dx, dz] at each time",
+                              constraint="one row per time; the first [0, 0]"),
+    },
 }
 
 
@@ -250,45 +328,82 @@ def _motion(name: str, table):
     return Table(times, rows)
 
 
-def _wall(name: str, table: dict):
-    """(shape, motion or None) of a [[wall]] block."""
-    shape = _shape(name, table, extra=("motion",))
-    return shape, (_motion(f"{name}.motion", table["motion"]) if "motion" in table else None)
-
-
-def _gravity(name, value):
-    if isinstance(value, bool):
-        return (0.0, -9.81) if value else (0.0, 0.0)
-    return _vector(2)(name, value)
-
-
-CASE_SCHEMA = {
-    "name": Field(_slug, required=True),
-    "description": Field(_text, default=""),
-    "dx": Field(POSITIVE, required=True),
-    "t_end": Field(POSITIVE, required=True),
-    "output_interval": Field(POSITIVE, default=0.01),
-    "method": Field(_text, default="cmps-hs"),
-    "options": Field(_table, default={}),
-    "rho": Field(POSITIVE, default=1000.0),
-    "nu": Field(_number(0.0), default=1.0e-6),
-    "gravity": Field(_gravity, default=(0.0, -9.81)),
-    "tank": Field(_table),
-    "fluid": Field(_list_of_tables, required=True),
-    "wall": Field(_list_of_tables, default=[]),
-    "initial_velocity": Field(_table, default={}),
-    "gauge": Field(_list_of_tables, default=[]),
-    "domain": Field(_vector(4)),
-    "references": Field(_text, default=""),
-    "notes": Field(_text, default=""),
-    "on_leave": Field(lambda name, value: _choice(name, value, ON_LEAVE), default="stop"),
+#: the keys a [[wall]] block holds beside those of its shape
+WALL_SCHEMA = {
+    "motion": Field(_table, doc="a prescribed motion (see Wall motion); without it the block is fixed"),
 }
 
 
-def _choice(name, value, allowed):
-    if value not in allowed:
-        raise CaseFileError(f"{name} = {value!r}; allowed: {', '.join(allowed)}")
-    return value
+def _wall(name: str, table: dict):
+    """(shape, motion or None) of a [[wall]] block."""
+    shape = _shape(name, table, extra=WALL_SCHEMA)
+    return shape, (_motion(f"{name}.motion", table["motion"]) if "motion" in table else None)
+
+
+@_accepts("list of 2 numbers, or a boolean", "true = [0, -9.81], false = [0, 0]")
+def _gravity(name, value):
+    if isinstance(value, bool):
+        return (0.0, -9.81) if value else (0.0, 0.0)
+    return PAIR(name, value)
+
+
+@_accepts("list of 2 lists of 2 numbers")
+def _matrix(name, value):
+    if not isinstance(value, list) or len(value) != 2:
+        raise CaseFileError(f"{name} must be a 2 x 2 list of numbers [[a, b], [c, d]]")
+    return tuple(PAIR(f"{name}[{k}]", row) for k, row in enumerate(value))
+
+
+CASE_SCHEMA = {
+    "name": Field(_slug, required=True, doc="the case's name; the default run directory is runs/NAME"),
+    "description": Field(_text, default="", doc="one line: what the case is (`mpsval cases` lists it)"),
+    "dx": Field(POSITIVE, required=True, unit="m", doc="the particle spacing l0 (`mpsval run --dx` overrides it)",
+                constraint="< the tank's width and height; at least one fluid particle per block"),
+    "t_end": Field(POSITIVE, required=True, unit="s", doc="the end time (`mpsval run --t-end` overrides it)"),
+    "output_interval": Field(POSITIVE, default=0.01, unit="s", doc="the time between particle snapshots"),
+    "method": Field(_text, default="cmps-hs", constraint="a preset of mpsval.method.options, checked when the run starts",
+                    doc="the method preset (`mpsval run --help` lists them; `mpsval run --method` overrides it)"),
+    "options": Field(_table, default={}, constraint="fields of mpsval.method.options.MethodOptions",
+                     doc="method option overrides (see [options])"),
+    "rho": Field(POSITIVE, default=1000.0, unit="kg/m³", doc="the fluid's density"),
+    "nu": Field(NON_NEGATIVE, default=1.0e-6, unit="m²/s", doc="the fluid's kinematic viscosity"),
+    "gravity": Field(_gravity, default=(0.0, -9.81), unit="m/s²", doc="the body force [gx, gz]"),
+    "tank": Field(_table, doc="an open-top rectangular tank (see [tank]); without it, no tank"),
+    "fluid": Field(_list_of_tables, required=True, doc="the fluid blocks (see [[fluid]] and [[wall]])",
+                   constraint="at least one"),
+    "wall": Field(_list_of_tables, default=[], doc="solid blocks, fixed or moving (see [[fluid]] and [[wall]])"),
+    "initial_velocity": Field(_table, default={}, doc="the fluid's velocity at t = 0 (see [initial_velocity])"),
+    "gauge": Field(_list_of_tables, default=[], doc="pressure gauges (see [[gauge]])"),
+    "domain": Field(_vector(4), unit="m",
+                    doc="[xmin, zmin, xmax, zmax]: the region the particles may occupy; by default the bounds of "
+                        "the tank and every block, widened by a quarter of their width and height on each side",
+                    constraint="xmax > xmin, zmax > zmin; every block and gauge inside it"),
+    "references": Field(_text, default="", doc="the sources of the case"),
+    "notes": Field(_text, default="", doc="anything else the reader should know (assumptions, expected results)"),
+    "on_leave": Field(_choice(ON_LEAVE), default="stop",
+                      doc="what a fluid particle leaving the domain does: stops the run, or is frozen and counted "
+                          "(`mpsval run --on-leave` overrides it)"),
+}
+
+TANK_SCHEMA = {
+    "width": Field(POSITIVE, required=True, unit="m", doc="W: the interior is 0 <= x <= W"),
+    "height": Field(POSITIVE, required=True, unit="m", doc="H: the side walls reach from the bottom z = 0 to z = H"),
+}
+
+INITIAL_VELOCITY_SCHEMA = {
+    "gradient": Field(_matrix, default=((0.0, 0.0), (0.0, 0.0)), unit="1/s",
+                      doc="A = [[a, b], [c, d]] in (u, w) = (a x + b z, c x + d z) + offset"),
+    "offset": Field(PAIR, default=(0.0, 0.0), unit="m/s", doc="b = [u0, w0], the uniform part"),
+}
+
+GAUGE_SCHEMA = {
+    "name": Field(_slug, required=True, doc="names the gauge's series in probes.nc", constraint="unique"),
+    "position": Field(PAIR, required=True, unit="m", doc="the gauge point [x, z]", constraint="inside the domain"),
+    "radius_over_l0": Field(_number(0.0, 10.0, strict_low=True), default=2.0, unit="l0",
+                            doc="the sampling radius over dx"),
+    "rule": Field(_choice((SAMPLING_RULE,)), default=SAMPLING_RULE,
+                  doc="how the gauge turns particle pressures into one reading (the one rule there is)"),
+}
 
 
 def parse_case(data: dict) -> Case:
@@ -296,23 +411,16 @@ def parse_case(data: dict) -> Case:
     v = _fields("case", data, CASE_SCHEMA)
     tank = None
     if v["tank"] is not None:
-        t = _fields("tank", v["tank"], {"width": Field(POSITIVE, required=True), "height": Field(POSITIVE, required=True)})
+        t = _fields("tank", v["tank"], TANK_SCHEMA)
         tank = Tank(t["width"], t["height"])
     if not v["fluid"]:
         raise CaseFileError("fluid must hold at least one [[fluid]] block")
     fluid = tuple(_shape(f"fluid[{k}]", table) for k, table in enumerate(v["fluid"]))
     walls = tuple(_wall(f"wall[{k}]", table) for k, table in enumerate(v["wall"]))
-    velocity = _fields("initial_velocity", v["initial_velocity"], {
-        "gradient": Field(lambda n, x: tuple(_vector(2)(f"{n}[{k}]", row) for k, row in enumerate(_rows(n, x))),
-                          default=((0.0, 0.0), (0.0, 0.0))),
-        "offset": Field(_vector(2), default=(0.0, 0.0)),
-    })
+    velocity = _fields("initial_velocity", v["initial_velocity"], INITIAL_VELOCITY_SCHEMA)
     gauges = []
     for k, table in enumerate(v["gauge"]):
-        g = _fields(f"gauge[{k}]", table, {
-            "name": Field(_slug, required=True), "position": Field(_vector(2), required=True),
-            "radius_over_l0": Field(_number(0.0, 10.0, strict_low=True), default=2.0),
-            "rule": Field(_rule, default=SAMPLING_RULE)})
+        g = _fields(f"gauge[{k}]", table, GAUGE_SCHEMA)
         gauges.append(Gauge(g["name"], g["position"], g["radius_over_l0"]))
     names = [g.name for g in gauges]
     if len(set(names)) != len(names):
@@ -328,18 +436,6 @@ def parse_case(data: dict) -> Case:
                 options=dict(v["options"]), on_leave=v["on_leave"])
     check_geometry(case, case.dx)
     return case
-
-
-def _rows(name, value):
-    if not isinstance(value, list) or len(value) != 2:
-        raise CaseFileError(f"{name} must be a 2 x 2 list of numbers [[a, b], [c, d]]")
-    return value
-
-
-def _rule(name, value):
-    if value != SAMPLING_RULE:
-        raise CaseFileError(f"{name} = {value!r}; allowed: {SAMPLING_RULE}")
-    return value
 
 
 def check_geometry(case: Case, dx: float) -> None:
@@ -416,7 +512,8 @@ def load_case(path: str | Path) -> Case:
     return parse_case(data)
 
 
-def _toml_value(value) -> str:
+def toml_value(value) -> str:
+    """A number, boolean, string or (nested) list as TOML text."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
@@ -424,34 +521,34 @@ def _toml_value(value) -> str:
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
 def _shape_table(section: str, shape) -> list[str]:
     lines = [f"[[{section}]]"]
     if isinstance(shape, Rectangle):
-        lines += ['type = "rectangle"'] + [f"{k} = {_toml_value(getattr(shape, k))}" for k in ("x0", "z0", "x1", "z1")]
+        lines += ['type = "rectangle"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in ("x0", "z0", "x1", "z1")]
     elif isinstance(shape, CosineSurface):
-        lines += ['type = "cosine-surface"'] + [f"{k} = {_toml_value(getattr(shape, k))}" for k in COSINE_SURFACE_SCHEMA]
+        lines += ['type = "cosine-surface"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in COSINE_SURFACE_SCHEMA]
     else:
-        lines += ['type = "polygon"', f"vertices = {_toml_value([list(v) for v in shape.vertices])}"]
+        lines += ['type = "polygon"', f"vertices = {toml_value([list(v) for v in shape.vertices])}"]
     return lines
 
 
 def case_to_toml(case: Case) -> str:
     """The case as a TOML case file that parse_case reads back to the same Case."""
-    lines = [f"{key} = {_toml_value(getattr(case, key))}" for key in
+    lines = [f"{key} = {toml_value(getattr(case, key))}" for key in
              ("name", "description", "dx", "t_end", "output_interval", "method", "rho", "nu", "on_leave")]
-    lines.append(f"gravity = {_toml_value(list(case.gravity))}")
+    lines.append(f"gravity = {toml_value(list(case.gravity))}")
     if case.domain is not None:
-        lines.append(f"domain = {_toml_value(list(case.domain))}")
-    lines += [f"references = {_toml_value(case.references)}", f"notes = {_toml_value(case.notes)}", ""]
-    lines += ["[options]"] + [f"{k} = {_toml_value(v)}" for k, v in sorted(case.options.items())] + [""]
-    lines += ["[initial_velocity]", f"gradient = {_toml_value([list(r) for r in case.velocity_gradient])}",
-              f"offset = {_toml_value(list(case.velocity_offset))}", ""]
+        lines.append(f"domain = {toml_value(list(case.domain))}")
+    lines += [f"references = {toml_value(case.references)}", f"notes = {toml_value(case.notes)}", ""]
+    lines += ["[options]"] + [f"{k} = {toml_value(v)}" for k, v in sorted(case.options.items())] + [""]
+    lines += ["[initial_velocity]", f"gradient = {toml_value([list(r) for r in case.velocity_gradient])}",
+              f"offset = {toml_value(list(case.velocity_offset))}", ""]
     if case.tank is not None:
-        lines += ["[tank]", f"width = {_toml_value(case.tank.width)}", f"height = {_toml_value(case.tank.height)}", ""]
+        lines += ["[tank]", f"width = {toml_value(case.tank.width)}", f"height = {toml_value(case.tank.height)}", ""]
     for shape in case.fluid:
         lines += _shape_table("fluid", shape) + [""]
     for k, shape in enumerate(case.walls):
@@ -460,8 +557,8 @@ def case_to_toml(case: Case) -> str:
         if motion is not None:
             # a sub-table of the [[wall]] block just written
             lines += ["[wall.motion]", f'type = "{motion.type}"']
-            lines += [f"{key} = {_toml_value(getattr(motion, key))}" for key in MOTION_SCHEMAS[motion.type]] + [""]
+            lines += [f"{key} = {toml_value(getattr(motion, key))}" for key in MOTION_SCHEMAS[motion.type]] + [""]
     for g in case.gauges:
-        lines += ["[[gauge]]", f"name = {_toml_value(g.name)}", f"position = {_toml_value(list(g.position))}",
-                  f"radius_over_l0 = {_toml_value(g.radius_over_l0)}", f'rule = "{SAMPLING_RULE}"', ""]
+        lines += ["[[gauge]]", f"name = {toml_value(g.name)}", f"position = {toml_value(list(g.position))}",
+                  f"radius_over_l0 = {toml_value(g.radius_over_l0)}", f'rule = "{SAMPLING_RULE}"', ""]
     return "\n".join(lines)
