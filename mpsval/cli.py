@@ -297,8 +297,12 @@ def _add_run_commands(commands) -> None:
     info.set_defaults(handler=command_info)
 
     vtk = commands.add_parser("export-vtk", help="write ParaView files for a run",
-                              description="One .vtp file per completed snapshot and a .pvd time index "
-                                          "(fields p, velocity, n, kind, free_surface) in RUN_DIR/vtk/.")
+                              description="One .vtp file per completed snapshot and a .pvd time index in "
+                                          "RUN_DIR/vtk/: the particles as vertices (a 2-D run in the x-z plane, "
+                                          "y = 0; view it along -Y) with the point arrays p, velocity, n, "
+                                          "free_surface, kind (0 fluid, 1 wall, 2 dummy; the field data kind_names "
+                                          "names them) and id (the particle's id, the same in every snapshot). "
+                                          "Threshold on kind 0 to 0 shows the fluid alone.")
     vtk.add_argument("run_dir", type=Path, metavar="RUN_DIR")
     vtk.add_argument("--every", type=positive_int, default=1, metavar="K", help="every K-th snapshot (default 1)")
     vtk.add_argument("--out", type=Path, help="output directory (default: RUN_DIR/vtk)")

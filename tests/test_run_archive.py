@@ -117,17 +117,31 @@ def test_export_vtk_reads_back_with_vtk(finished_run):
     files = sorted((finished_run / "vtk").glob("snapshot_*.vtp"))
     assert [f.name for f in files] == ["snapshot_000000.vtp", "snapshot_000005.vtp", "snapshot_000010.vtp"]
     assert 'timestep="0.1"' in (finished_run / "vtk" / "run.pvd").read_text()
-    reader = vtk.vtkXMLPolyDataReader()
-    reader.SetFileName(str(files[-1]))
-    reader.Update()
-    poly = reader.GetOutput()
+    polys = []
+    for path in files:
+        reader = vtk.vtkXMLPolyDataReader()
+        reader.SetFileName(str(path))
+        reader.Update()
+        polys.append(reader.GetOutput())
+    poly = polys[-1]
     with ra.open_particles(finished_run) as ds:
         last = ds.isel(time=10)
-        np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData())[:, 0], last["x"].values)
-        np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData())[:, 1], last["z"].values)
+        # a 2-D run lies in VTK's x-z plane, y = 0, so that z is up in ParaView too
+        points = vtk_to_numpy(poly.GetPoints().GetData())
+        np.testing.assert_array_equal(points[:, 0], last["x"].values)
+        np.testing.assert_array_equal(points[:, 1], 0.0)
+        np.testing.assert_array_equal(points[:, 2], last["z"].values)
+        velocity = vtk_to_numpy(poly.GetPointData().GetArray("velocity"))
+        np.testing.assert_array_equal(velocity[:, 0], last["u"].values)
+        np.testing.assert_array_equal(velocity[:, 1], 0.0)
+        np.testing.assert_array_equal(velocity[:, 2], last["w"].values)
         np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("p")), last["p"].values)
-        np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("velocity"))[:, 1], last["w"].values)
         np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("kind")), ds["kind"].values)
+        # the particle id of the archive, the same in every snapshot
+        for each in polys:
+            np.testing.assert_array_equal(vtk_to_numpy(each.GetPointData().GetArray("id")), ds["particle"].values)
+    kind_names = poly.GetFieldData().GetAbstractArray("kind_names")
+    assert [kind_names.GetValue(k) for k in range(kind_names.GetNumberOfValues())] == ["fluid", "wall", "dummy"]
     assert poly.GetNumberOfVerts() == poly.GetNumberOfPoints()
 
 
