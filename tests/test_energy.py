@@ -172,12 +172,15 @@ def test_an_archive_without_the_budget_opens_and_resumes_without_it(tmp_path, mo
     assert main(["run", "--resume", "--out", str(out)]) == 0
     with ra.open_probes(out) as probes:
         assert probes.sizes["time"] == 40 and not any(name in probes for name in ENERGIES)
+    with xr.open_dataset(out / ra.PROBES, group=ra.STATISTICS, decode_times=False) as stats:
+        assert "time" not in stats.variables
 
 
 def _drop_energy_statistics(probes_path) -> None:
-    """probes.nc as it was written before the energy budget: its statistics group without it."""
+    """probes.nc as it was written before the energy budget: its statistics group without it, and
+    without the time coordinate, which came later."""
     root = xr.load_dataset(probes_path, decode_times=False)
-    stats = xr.load_dataset(probes_path, group=ra.STATISTICS, decode_times=False).drop_vars(list(ENERGIES))
+    stats = xr.load_dataset(probes_path, group=ra.STATISTICS, decode_times=False).drop_vars([*ENERGIES, "time"])
     for ds in (root, stats):
         for variable in ds.variables.values():
             variable.encoding.pop("unlimited_dims", None)

@@ -52,7 +52,11 @@ def subprocess_command(argv):
 def read_all(run_dir) -> dict:
     particles, probes = ra.open_run(run_dir)
     arrays = {f"particles.{name}": particles[name].values for name in [*particles.data_vars, "time"]}
-    return arrays | {f"probes.{name}": probes[name].values for name in [*probes.data_vars, "time"]}
+    # open_run takes the time of the statistics from probes.nc's root: their own is read here
+    with xr.open_dataset(run_dir / ra.PROBES, group=ra.STATISTICS, decode_times=False) as stats:
+        statistics_time = stats["time"].values[:probes.sizes["time"]]
+    return arrays | {f"probes.{name}": probes[name].values for name in [*probes.data_vars, "time"]} | {
+        f"probes.{ra.STATISTICS}.time": statistics_time}
 
 
 @pytest.fixture(scope="module")

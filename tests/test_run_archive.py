@@ -91,6 +91,16 @@ def test_probes_archive_is_cf_timeseries(finished_run):
         assert np.all(np.diff(pr["time"].values) > 0)
 
 
+def test_step_statistics_have_the_time_of_each_step(finished_run):
+    with xr.open_dataset(finished_run / ra.PROBES, decode_times=False) as root, \
+            xr.open_dataset(finished_run / ra.PROBES, group=ra.STATISTICS, decode_times=False) as stats:
+        assert "time" in stats.indexes and stats["dt"].dims == ("time",)
+        np.testing.assert_array_equal(stats["time"].values, root["time"].values)
+        assert stats["time"].attrs == root["time"].attrs
+        # each step's time is the previous step's plus its dt
+        np.testing.assert_allclose(np.diff(stats["time"].values), stats["dt"].values[1:], rtol=1e-9)
+
+
 def test_compliance_checker_finds_no_cf_errors(finished_run):
     from compliance_checker import runner as checker
     checker.CheckSuite.load_all_available_checkers()

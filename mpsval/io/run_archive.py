@@ -5,7 +5,8 @@ never loses a completed snapshot.
   shuffle, chunks (1, N)); ``mpsval_last_complete_snapshot`` is updated before every sync() and
   readers trust only that many records. ``output_time`` is the output time each snapshot was due
   for (a snapshot falls at the first step at or after it).
-- ``probes.nc``: CF timeSeries, dims time (unlimited) x station, every step; rows are buffered and
+- ``probes.nc``: CF timeSeries, dims time (unlimited) x station, every step, and the per-step
+  solver statistics in its group STATISTICS with the same time coordinate; rows are buffered and
   written with each snapshot; ``mpsval_complete_records`` plays the same role, and particles.nc
   keeps that count as it was when its last snapshot was marked complete
   (``mpsval_probe_records_at_last_snapshot``): readers trust the smaller of the two, so a run killed
@@ -78,7 +79,7 @@ HDF5_METADATA_MARGIN = 64 * 1024
 #: what a checkpoint must hold to be resumed from (besides the Simulation state)
 CHECKPOINT_COUNTS = ("snapshots", "records", "next_output")
 #: the per-step values of a probe row before the gauge readings: the first two are variables of
-#: probes.nc, the others of its group STATISTICS
+#: probes.nc, the others of its group STATISTICS, which has the time too (its coordinate)
 ROW_SCALARS = ("time", "step", "dt", "ppe_iterations", "ppe_residual", "n_free_surface", "n_inactive",
                "kinetic_energy", "potential_energy", "wall_work")
 
@@ -256,6 +257,7 @@ class RunWriter:
         step.long_name = "time step number"
         # per-step solver statistics live in a group: they are not gauge time series
         stats = pr.createGroup(STATISTICS)
+        _time_variable(stats)
         for name, dtype, long_name, units in statistics_variables(dim):
             var = stats.createVariable(name, dtype, ("time",))
             var.long_name = long_name
@@ -333,10 +335,12 @@ class RunWriter:
         pr = self.probes
         stats = pr[STATISTICS]
         for index, name in enumerate(ROW_SCALARS):
-            target = pr if index < 2 else stats
-            # a resumed archive written before a statistic existed goes on without it
-            if name in target.variables:
-                target[name][first:last] = np.array([row[index] for row in rows])
+            targets = (pr, stats) if name == "time" else (pr,) if index < 2 else (stats,)
+            for target in targets:
+                # a resumed archive written before a statistic (or the statistics' time) existed
+                # goes on without it
+                if name in target.variables:
+                    target[name][first:last] = np.array([row[index] for row in rows])
         if pr.dimensions["station"].size:
             gauges = len(ROW_SCALARS)
             pr["pressure"][first:last, :] = np.array([row[gauges] for row in rows])
@@ -627,6 +631,7 @@ def open_probes(run_dir: Path):
             records = trusted_probe_records(particles, probes)
         with xr.open_dataset(path, engine="netcdf4", decode_times=False) as ds, \
                 xr.open_dataset(path, engine="netcdf4", decode_times=False, group=STATISTICS) as stats:
+            # the statistics' time is the gauges' (an archive written before it existed has none)
             merged = xr.merge([ds, stats.drop_vars("time", errors="ignore")], combine_attrs="override").load()
     yield merged.isel(time=slice(0, records))
 
