@@ -158,7 +158,7 @@ def test_the_archive_holds_the_budget_with_units_and_a_resume_continues_it_bitwi
     assert reference["potential_energy"][0] != 0.0 and reference["kinetic_energy"][0] > 0.0
 
 
-def test_an_archive_without_the_budget_opens_and_resumes_without_it(tmp_path, monkeypatch):
+def test_an_archive_without_the_budget_opens_and_resumes_without_it(tmp_path, monkeypatch, capsys):
     path = tmp_path / "small.toml"
     path.write_text(SMALL_CASE)
     out = tmp_path / "old"
@@ -169,17 +169,20 @@ def test_an_archive_without_the_budget_opens_and_resumes_without_it(tmp_path, mo
     with ra.open_probes(out) as probes:
         assert "dt" in probes and not any(name in probes for name in ENERGIES)
     assert main(["info", str(out)]) == 0
+    assert "gauge bottom     max" in capsys.readouterr().out  # no fluid count: no word of dry gauges
     assert main(["run", "--resume", "--out", str(out)]) == 0
     with ra.open_probes(out) as probes:
         assert probes.sizes["time"] == 40 and not any(name in probes for name in ENERGIES)
     with xr.open_dataset(out / ra.PROBES, group=ra.STATISTICS, decode_times=False) as stats:
         assert "time" not in stats.variables
+    with ra.open_probes(out) as probes:
+        assert ra.FLUID_COUNT not in probes
 
 
 def _drop_energy_statistics(probes_path) -> None:
     """probes.nc as it was written before the energy budget: its statistics group without it, and
-    without the time coordinate, which came later."""
-    root = xr.load_dataset(probes_path, decode_times=False)
+    without the statistics' time coordinate and the gauges' fluid counts, which came later."""
+    root = xr.load_dataset(probes_path, decode_times=False).drop_vars(ra.FLUID_COUNT)
     stats = xr.load_dataset(probes_path, group=ra.STATISTICS, decode_times=False).drop_vars([*ENERGIES, "time"])
     for ds in (root, stats):
         for variable in ds.variables.values():

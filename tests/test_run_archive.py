@@ -164,6 +164,41 @@ def test_plot_writes_pngs_from_the_archive(finished_run, capsys):
     assert "--snapshot 99 does not exist; the run has 11 complete snapshots" in capsys.readouterr().err
 
 
+@pytest.fixture(scope="module")
+def dry_run(tmp_path_factory):
+    """The Lobovsky dam break at dx = 2 cm for 50 ms: the front is still far from the wall gauges."""
+    out = tmp_path_factory.mktemp("runs") / "dry"
+    assert main(["run", "dam-break-lobovsky", "--dx", "0.02", "--t-end", "0.05", "--out", str(out)]) == 0
+    return out
+
+
+def test_a_gauge_that_never_got_wet_says_so(dry_run, finished_run, capsys, monkeypatch, tmp_path):
+    from matplotlib.figure import Figure
+
+    legends = []  # the legend of every figure saved
+    save = Figure.savefig
+
+    def recording(figure, *args, **kwargs):
+        legends.extend([text.get_text() for text in axes.get_legend().get_texts()]
+                       for axes in figure.axes if axes.get_legend() is not None)
+        return save(figure, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", recording)
+    sensors = [f"sensor{k}" for k in range(1, 5)]
+    with ra.open_probes(dry_run) as probes:
+        assert list(probes["station_name"].values) == sensors and not probes[ra.FLUID_COUNT].values.any()
+    with ra.open_probes(finished_run) as probes:
+        assert probes[ra.FLUID_COUNT].values.min() > 0  # a still tank: both gauges under water
+    for run in (dry_run, finished_run):
+        assert main(["info", str(run)]) == 0
+        assert main(["plot", str(run), "--out", str(tmp_path / run.name)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    gauges = [line for line in lines if line.startswith("gauge ")]
+    assert gauges[:4] == [f"gauge {name:<10} dry throughout (no fluid within its radius)" for name in sensors]
+    assert [line.split()[:3] for line in gauges[4:]] == [["gauge", "bottom", "max"], ["gauge", "side", "max"]]
+    assert legends == [[f"{name} (dry throughout)" for name in sensors], ["bottom", "side"]]
+
+
 def test_existing_run_is_never_overwritten(finished_run, case_file, capsys):
     before = (finished_run / ra.PARTICLES).stat().st_mtime_ns
     assert main(["run", str(case_file), "--out", str(finished_run)]) == 2

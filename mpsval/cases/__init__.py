@@ -19,7 +19,8 @@ ON_LEAVE = ("stop", "deactivate")
 #: how a gauge turns particle pressures into one reading (mpsval.method.probes applies it)
 SAMPLING_RULE = "mean-within-radius"
 SAMPLING_DESCRIPTION = ("mean pressure of the wall and fluid particles within radius of the gauge point "
-                        "(0 when none is there); pressure_nearest_wall: the wall particle nearest to the gauge")
+                        "(0 when none is there); pressure_nearest_wall: the wall particle nearest to the gauge; "
+                        "n_fluid_within_radius: the fluid particles among those averaged (0: the gauge is dry)")
 
 
 @dataclass(frozen=True)

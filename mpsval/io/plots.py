@@ -17,8 +17,10 @@ from mpsval.kernels.constants import KIND_DUMMY
 def plot_probes(run_dir: Path, out: Path) -> Path:
     with ra.open_probes(run_dir) as pr:
         figure, axes = plt.subplots(figsize=(8, 4.5))
+        dry = ra.dry_gauges(pr)
         for k, name in enumerate(pr["station_name"].values):
-            axes.plot(pr["time"].values, pr["pressure"].values[:, k] / 1e3, lw=0.8, label=str(name))
+            label = f"{name} (dry throughout)" if dry[k] else str(name)
+            axes.plot(pr["time"].values, pr["pressure"].values[:, k] / 1e3, lw=0.8, label=label)
         axes.set_xlabel("t (s)")
         axes.set_ylabel(f"pressure (kPa), {pr.attrs['sampling_rule']}")
         axes.set_title(pr.attrs["title"])

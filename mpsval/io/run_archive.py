@@ -59,6 +59,7 @@ from mpsval.cases import SAMPLING_DESCRIPTION, SAMPLING_RULE
 from mpsval.io.provenance import global_attributes, provenance
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 from mpsval.method.energy import energy_units
+from mpsval.method.probes import GaugeReadings
 
 PARTICLES, PROBES, CASE, RUN, LOG, CHECKPOINTS = ("particles.nc", "probes.nc", "case.toml", "run.json",
                                                  "mpsval.log", "checkpoints")
@@ -69,6 +70,8 @@ COMPLETE_RECORDS = "mpsval_complete_records"
 RECORDS_AT_LAST_SNAPSHOT = "mpsval_probe_records_at_last_snapshot"
 CASE_SHA256 = "mpsval_case_sha256"
 STATISTICS = "step_statistics"
+#: probes.nc: the fluid particles each gauge averages, every step (0: dry)
+FLUID_COUNT = "n_fluid_within_radius"
 TIME_UNITS = "seconds since 1970-01-01 00:00:00"
 TIME_COMMENT = "simulated time since the start of the run; the epoch is nominal"
 KEEP_CHECKPOINTS = 2
@@ -78,7 +81,8 @@ SNAPSHOT_BYTES_PER_PARTICLE = 4 * (2 * 3 + 2) + 1
 HDF5_METADATA_MARGIN = 64 * 1024
 #: what a checkpoint must hold to be resumed from (besides the Simulation state)
 CHECKPOINT_COUNTS = ("snapshots", "records", "next_output")
-#: the per-step values of a probe row before the gauge readings: the first two are variables of
+#: the per-step values of a probe row before the gauge readings (mpsval.method.probes.GaugeReadings,
+#: each field a variable (time, station) of probes.nc): the first two are variables of
 #: probes.nc, the others of its group STATISTICS, which has the time too (its coordinate)
 ROW_SCALARS = ("time", "step", "dt", "ppe_iterations", "ppe_residual", "n_free_surface", "n_inactive",
                "kinetic_energy", "potential_energy", "wall_work")
@@ -253,6 +257,9 @@ class RunWriter:
             var = pr.createVariable(name, "f8", ("time", "station"), zlib=True, complevel=1, shuffle=True)
             var.setncatts({"long_name": long_name, "units": "Pa", "coordinates": f"time step {coords}",
                            "standard_name": "sea_water_pressure_due_to_sea_water"})
+        wet = pr.createVariable(FLUID_COUNT, "i8", ("time", "station"), zlib=True, complevel=1, shuffle=True)
+        wet.setncatts({"long_name": "fluid particles among those the gauge averages (0: the gauge is dry, "
+                                    "its reading the wall particles' alone)", "coordinates": f"time step {coords}"})
         step = pr.createVariable("step", "i8", ("time",))
         step.long_name = "time step number"
         # per-step solver statistics live in a group: they are not gauge time series
@@ -286,7 +293,7 @@ class RunWriter:
 
     def _snapshot_bytes(self) -> int:
         """An upper bound of what the next snapshot adds: its fields and probe rows uncompressed."""
-        row = 8 * (len(ROW_SCALARS) + 2 * len(self.sim.probes.names))
+        row = 8 * (len(ROW_SCALARS) + len(GaugeReadings._fields) * len(self.sim.probes.names))
         return self.sim.particles.n * SNAPSHOT_BYTES_PER_PARTICLE + len(self.probe_rows) * row
 
     def _space_needed(self) -> int:
@@ -316,10 +323,9 @@ class RunWriter:
         ds["free_surface"][k, :] = sim.free_surface.astype(np.int8)
 
     def probe(self, stats) -> None:
-        mean, nearest = self.sim.sample_probes()
         self.probe_rows.append((stats.time, stats.step, stats.dt, stats.ppe_iterations, stats.ppe_residual,
                                 stats.n_free_surface, int(self.sim.inactive.sum()), stats.kinetic_energy,
-                                stats.potential_energy, stats.wall_work, mean, nearest))
+                                stats.potential_energy, stats.wall_work, self.sim.sample_probes()))
 
     def _flush_probes(self) -> None:
         # Every row since the last complete snapshot is written, also when the probes' complete
@@ -342,9 +348,11 @@ class RunWriter:
                 if name in target.variables:
                     target[name][first:last] = np.array([row[index] for row in rows])
         if pr.dimensions["station"].size:
-            gauges = len(ROW_SCALARS)
-            pr["pressure"][first:last, :] = np.array([row[gauges] for row in rows])
-            pr["pressure_nearest_wall"][first:last, :] = np.array([row[gauges + 1] for row in rows])
+            readings = [row[len(ROW_SCALARS)] for row in rows]
+            for name in GaugeReadings._fields:
+                # a resumed archive written before the fluid count existed goes on without it
+                if name in pr.variables:
+                    pr[name][first:last, :] = np.array([getattr(reading, name) for reading in readings])
 
     def _mark_complete(self) -> None:
         # the pending attributes commit with the first new snapshot, so that a resume failing in
@@ -634,6 +642,15 @@ def open_probes(run_dir: Path):
             # the statistics' time is the gauges' (an archive written before it existed has none)
             merged = xr.merge([ds, stats.drop_vars("time", errors="ignore")], combine_attrs="override").load()
     yield merged.isel(time=slice(0, records))
+
+
+def dry_gauges(probes: xr.Dataset) -> np.ndarray:
+    """Whether each gauge of ``probes`` (open_probes) was dry in every record: no fluid particle
+    within its radius, so that its reading was never a water pressure. All False for an archive
+    written before the fluid count, which cannot tell, and for one without records."""
+    if FLUID_COUNT not in probes or not probes.sizes["time"]:
+        return np.zeros(probes.sizes["station"], dtype=bool)
+    return (probes[FLUID_COUNT].values == 0).all(axis=0)
 
 
 def open_run(run_dir: Path) -> tuple[xr.Dataset, xr.Dataset]:

@@ -50,7 +50,11 @@ def summary(run_dir: Path) -> str:
             dt = pr["dt"].values
             lines.append(f"time step       {dt.min():.3g} .. {dt.max():.3g} s; PPE iterations mean "
                          f"{pr['ppe_iterations'].values.mean():.1f}; deactivated particles {int(pr['n_inactive'][-1])}")
+            dry = ra.dry_gauges(pr)
             for k, name in enumerate(pr["station_name"].values):
+                if dry[k]:
+                    lines.append(f"gauge {name:<10} dry throughout (no fluid within its radius)")
+                    continue
                 series = pr["pressure"].values[:, k]
                 peak = int(np.argmax(series))
                 lines.append(f"gauge {name:<10} max {series[peak]:.1f} Pa at t = {float(pr['time'][peak]):.4f} s")

@@ -2,18 +2,29 @@
 
 Rule ``mean-within-radius`` (the reported ``pressure``): the mean pressure of the wall and fluid
 particles whose centres lie within ``radius`` (default 2 l0, about the support re = 2.1 l0 of the
-gradient) of the gauge point; zero when none is there (the gauge is dry). The raw value of the
-wall particle nearest to the gauge is recorded beside it as ``pressure_nearest_wall`` (the one
-nearest at t = 0: on a moving wall it moves with the wall, while the gauge point stays put).
+gradient) of the gauge point; zero when none is there. The raw value of the wall particle nearest
+to the gauge is recorded beside it as ``pressure_nearest_wall`` (the one nearest at t = 0: on a
+moving wall it moves with the wall, while the gauge point stays put), and so is the number of fluid
+particles among those averaged, ``n_fluid_within_radius``: a gauge is dry when it is 0, and its
+reading is then the wall particles' alone (0 on a wall that no fluid is near), not a water pressure.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from mpsval.kernels.constants import KIND_DUMMY, KIND_WALL
+from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
+
+
+class GaugeReadings(NamedTuple):
+    """The readings of every gauge at one instant."""
+
+    pressure: np.ndarray  # (stations,) mean-within-radius, Pa
+    pressure_nearest_wall: np.ndarray  # (stations,) Pa
+    n_fluid_within_radius: np.ndarray  # (stations,) fluid particles among those averaged; 0: dry
 
 
 @dataclass(frozen=True)
@@ -34,12 +45,13 @@ class ProbeSet:
         radius = np.array([g.radius_over_l0 * l0 for g in gauges], dtype=np.float64)
         return cls(tuple(g.name for g in gauges), points, radius, nearest)
 
-    def sample(self, pos: np.ndarray, p: np.ndarray, kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(mean-within-radius pressure, nearest-wall-particle pressure) at every gauge."""
+    def sample(self, pos: np.ndarray, p: np.ndarray, kind: np.ndarray) -> GaugeReadings:
         mean = np.zeros(len(self.points))
+        fluid = np.zeros(len(self.points), dtype=np.int64)
         carriers = kind != KIND_DUMMY
         for k, point in enumerate(self.points):
             near = carriers & (((pos - point) ** 2).sum(axis=1) <= self.radius[k] ** 2)
             if near.any():
                 mean[k] = p[near].mean()
-        return mean, p[self.nearest_wall]
+                fluid[k] = np.count_nonzero(kind[near] == KIND_FLUID)
+        return GaugeReadings(mean, p[self.nearest_wall], fluid)

@@ -8,6 +8,7 @@ import numpy as np
 
 from mpsval.cases import Case
 from mpsval.method.options import MethodOptions, resolve
+from mpsval.method.probes import GaugeReadings
 from mpsval.method.schedule import OutputSchedule, StepSchedule
 from mpsval.method.step import Simulation, StepStats
 
@@ -45,6 +46,7 @@ class SimulationResult:
     times: np.ndarray
     pressure: np.ndarray  # (steps, stations), rule mean-within-radius
     pressure_nearest_wall: np.ndarray
+    n_fluid_within_radius: np.ndarray  # (steps, stations): fluid particles the gauge averaged; 0: dry
     nearest_wall: np.ndarray  # index of the wall particle nearest each gauge
     snapshots: list[Snapshot]
     stats: list[StepStats]
@@ -66,18 +68,24 @@ class _Recorder:
     def __init__(self, sim: Simulation):
         self.snapshots = [snapshot(sim)]
         self.times: list[float] = []
-        self.pressure: list[np.ndarray] = []
-        self.nearest: list[np.ndarray] = []
+        self.readings: list[GaugeReadings] = []
         self.stats: list[StepStats] = []
 
     def __call__(self, sim: Simulation, stats: StepStats, snapshot_due: bool) -> None:
         self.stats.append(stats)
-        mean, raw = sim.sample_probes()
+        self.readings.append(sim.sample_probes())
         self.times.append(sim.time)
-        self.pressure.append(mean)
-        self.nearest.append(raw)
         if snapshot_due:
             self.snapshots.append(snapshot(sim))
+
+    def series(self, stations: int) -> GaugeReadings:
+        """Every step's readings, each field over (steps, stations) (explicit: a case may have no gauge)."""
+        def field(name: str, dtype) -> np.ndarray:
+            return np.array([getattr(r, name) for r in self.readings], dtype=dtype).reshape(len(self.readings),
+                                                                                            stations)
+
+        return GaugeReadings(field("pressure", np.float64), field("pressure_nearest_wall", np.float64),
+                             field("n_fluid_within_radius", np.int64))
 
 
 def simulate(case: Case, method: str | MethodOptions | None = None, dx: float | None = None,
@@ -98,9 +106,6 @@ def simulate(case: Case, method: str | MethodOptions | None = None, dx: float | 
     recorder = _Recorder(sim)
     observers = [recorder] if progress is None else [recorder, lambda s, stats, _: progress(s, stats)]
     sim.advance(t_end, schedule, observers, max_steps=max_steps)
-    shape = (len(recorder.times), len(sim.probes.names))  # explicit: a case may have no gauge
     return SimulationResult(case, opts, dx, sim.particles.kind.copy(), sim.particles.ids.copy(), sim.probes.names,
-                            np.array(recorder.times), np.array(recorder.pressure, dtype=np.float64).reshape(shape),
-                            np.array(recorder.nearest, dtype=np.float64).reshape(shape),
-                            sim.probes.nearest_wall.copy(), recorder.snapshots,
-                            recorder.stats)
+                            np.array(recorder.times), *recorder.series(len(sim.probes.names)),
+                            sim.probes.nearest_wall.copy(), recorder.snapshots, recorder.stats)

@@ -36,7 +36,7 @@ from mpsval.method.lattice import ReferenceLattice
 from mpsval.method.moving_walls import MovingWalls
 from mpsval.method.neighbours import NeighbourCache, NeighbourLists
 from mpsval.method.options import MethodOptions
-from mpsval.method.probes import ProbeSet
+from mpsval.method.probes import GaugeReadings, ProbeSet
 from mpsval.method.schedule import OutputSchedule, StepSchedule
 from mpsval.method.stages import Stages
 from mpsval.method.stages.base import Fluid
@@ -384,7 +384,7 @@ class Simulation:
         self.cache = self.cache.fresh()
         self.hierarchy.restore(state)
 
-    def sample_probes(self) -> tuple[np.ndarray, np.ndarray]:
+    def sample_probes(self) -> GaugeReadings:
         return self.probes.sample(self.particles.pos, self.particles.p, self.particles.kind)
 
     # --- the time loop ------------------------------------------------------------------------
