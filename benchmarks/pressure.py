@@ -196,7 +196,7 @@ def run_tank(options, dx: float | None, _data_dir) -> dict:
     gauge = np.array(case.gauges[0].position[:2])
     walls = np.flatnonzero(result.kind == KIND_WALL)
     wall = walls[np.argmin(((first.pos[walls] - gauge) ** 2).sum(axis=1))]  # the ProbeSet rule
-    p = result.probe(case.gauges[0].name) / (case.rho * g * TANK_HEIGHT)
+    p = result.probe(case.gauges[0].name).values / (case.rho * g * TANK_HEIGHT)
     p_wall = result.pressure_nearest_wall[:, 0] / (case.rho * g * (TANK_HEIGHT - first.pos[wall, 1]))
     in_window = (t >= TANK_WINDOW[0]) & (t <= TANK_WINDOW[1])
     snaps = [s for s in result.snapshots if TANK_WINDOW[0] <= s.time <= TANK_WINDOW[1]]
@@ -308,7 +308,7 @@ def run_lobovsky(options, dx: float | None, data_dir) -> dict:
     series = {"t": result.times}
     for k in range(1, 5):
         name = f"sensor{k}"
-        p = result.probe(name) / rho_g_h
+        p = result.probe(name).values / rho_g_h
         series[name] = p
         simulated = _lobovsky_figures(result.times, p, name)
         measured = _lobovsky_figures(*experiment[name], name)

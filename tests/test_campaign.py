@@ -124,7 +124,7 @@ def test_the_archive_reads_back_what_the_run_computed(tmp_path):
     measurements = tasks.Measurements(validation.SPECS[task.case].measure(case, task.dx))
     result = simulate(case, task.preset, task.dx, task.t_end, max_steps=6, progress=measurements)
     np.testing.assert_array_equal(record.times, result.times)
-    np.testing.assert_array_equal(record.probe("sensor1"), result.probe("sensor1"))
+    np.testing.assert_array_equal(record.probe("sensor1"), result.probe("sensor1").values)
     np.testing.assert_array_equal(record.samples, measurements.array())
     assert record.samples.shape[1] == 5  # t and the four level gauges
     last = result.snapshots[-1]

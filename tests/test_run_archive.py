@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from mpsval.cases.schema import load_case
 from mpsval.cli import main
 from mpsval.io import run_archive as ra
+from mpsval.method.simulate import simulate
 from mpsval.method.step import Simulation, SimulationError
 
 SMALL_CASE = textwrap.dedent("""
@@ -99,6 +101,27 @@ def test_step_statistics_have_the_time_of_each_step(finished_run):
         assert stats["time"].attrs == root["time"].attrs
         # each step's time is the previous step's plus its dt
         np.testing.assert_allclose(np.diff(stats["time"].values), stats["dt"].values[1:], rtol=1e-9)
+
+
+def test_a_result_in_memory_holds_the_series_of_the_archive(finished_run, case_file):
+    result = simulate(load_case(case_file), t_end=0.1)
+    series = result.to_xarray()
+    with ra.open_probes(finished_run) as archived:
+        for name in [*series.data_vars, "step"]:
+            np.testing.assert_array_equal(series[name].values, archived[name].values, err_msg=name)
+            for attribute in ("long_name", "units"):
+                assert series[name].attrs.get(attribute) == archived[name].attrs.get(attribute), (name, attribute)
+        np.testing.assert_array_equal(series["time"].values, archived["time"].values)
+        np.testing.assert_array_equal(series["station"].values, archived["station_name"].values)
+    assert set(archived.data_vars) - set(series.data_vars) == {"station_name", "sampling_radius", "n_inactive"}
+    assert series["time"].dtype == np.float64 and series["time"].attrs["units"] == "s"
+    bottom = result.probe("bottom")
+    assert isinstance(bottom, xr.DataArray) and bottom.dims == ("time",) and bottom.attrs["units"] == "Pa"
+    np.testing.assert_array_equal(bottom.values, result.pressure[:, 0])
+    np.testing.assert_array_equal(bottom["time"].values, result.times)
+    assert bottom["time"].attrs == {"long_name": "simulated time since the start of the run", "units": "s"}
+    with pytest.raises(ValueError, match="no gauge 'top'; the case's gauges: bottom, side"):
+        result.probe("top")
 
 
 def test_compliance_checker_finds_no_cf_errors(finished_run):

@@ -21,7 +21,7 @@ def test_hydrostatic_bottom_pressure(preset):
     case = builtin_case("hydrostatic")  # H = 0.2 m, dx = H/20, 1 s
     result = simulate(case, method=preset, t_end=1.0)
     last = result.times > result.times[-1] - 0.3
-    pressure = result.probe("bottom")[last]
+    pressure = result.probe("bottom").values[last]
     rho_g_h = case.rho * 9.81 * 0.2
     # issue acceptance: mean within 5 % of rho g H over the last 0.3 s
     assert abs(pressure.mean() / rho_g_h - 1.0) <= 0.05, (preset, pressure.mean() / rho_g_h)

@@ -58,8 +58,8 @@ import xarray as xr
 from mpsval.cases import SAMPLING_DESCRIPTION, SAMPLING_RULE
 from mpsval.io.provenance import global_attributes, provenance
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
-from mpsval.method.energy import energy_units
 from mpsval.method.probes import GaugeReadings
+from mpsval.method.series import FLUID_COUNT, GAUGE_SERIES, statistics_variables
 
 PARTICLES, PROBES, CASE, RUN, LOG, CHECKPOINTS = ("particles.nc", "probes.nc", "case.toml", "run.json",
                                                  "mpsval.log", "checkpoints")
@@ -70,8 +70,6 @@ COMPLETE_RECORDS = "mpsval_complete_records"
 RECORDS_AT_LAST_SNAPSHOT = "mpsval_probe_records_at_last_snapshot"
 CASE_SHA256 = "mpsval_case_sha256"
 STATISTICS = "step_statistics"
-#: probes.nc: the fluid particles each gauge averages, every step (0: dry)
-FLUID_COUNT = "n_fluid_within_radius"
 TIME_UNITS = "seconds since 1970-01-01 00:00:00"
 TIME_COMMENT = "simulated time since the start of the run; the epoch is nominal"
 KEEP_CHECKPOINTS = 2
@@ -86,22 +84,6 @@ CHECKPOINT_COUNTS = ("snapshots", "records", "next_output")
 #: probes.nc, the others of its group STATISTICS, which has the time too (its coordinate)
 ROW_SCALARS = ("time", "step", "dt", "ppe_iterations", "ppe_residual", "n_free_surface", "n_inactive",
                "kinetic_energy", "potential_energy", "wall_work")
-
-
-def statistics_variables(dim: int) -> tuple[tuple[str, str, str, str | None], ...]:
-    """(name, dtype, long name, units or None for a count) of every variable of the group
-    STATISTICS; the energies are those of mpsval.method.energy."""
-    energy = energy_units(dim)
-    return (("dt", "f8", "time step", "s"),
-            ("ppe_iterations", "i8", "PPE solver iterations", None),
-            ("ppe_residual", "f8", "relative PPE residual", "1"),
-            ("n_free_surface", "i8", "fluid particles on the free surface", None),
-            ("n_inactive", "i8", "fluid particles deactivated after leaving the domain", None),
-            ("kinetic_energy", "f8", "kinetic energy of the active fluid, sum 1/2 m |u|^2", energy),
-            ("potential_energy", "f8", "potential energy of the active fluid, sum m (-g . (r - r0)), 0 at the start",
-             energy),
-            ("wall_work", "f8", "work done on the fluid by the wall and dummy particles since the start "
-                                "(trapezoidal in the step's start and end velocities)", energy))
 
 
 class ArchiveError(RuntimeError):
@@ -252,14 +234,11 @@ class RunWriter:
         radius.setncatts({"long_name": "radius of the mean-within-radius sampling", "units": "m"})
         radius[:] = sim.probes.radius
         coords = " ".join(f"station_{name}" for name in names)
-        for name, long_name in (("pressure", f"gauge pressure ({SAMPLING_RULE})"),
-                                ("pressure_nearest_wall", "pressure of the wall particle nearest to the gauge")):
-            var = pr.createVariable(name, "f8", ("time", "station"), zlib=True, complevel=1, shuffle=True)
-            var.setncatts({"long_name": long_name, "units": "Pa", "coordinates": f"time step {coords}",
-                           "standard_name": "sea_water_pressure_due_to_sea_water"})
-        wet = pr.createVariable(FLUID_COUNT, "i8", ("time", "station"), zlib=True, complevel=1, shuffle=True)
-        wet.setncatts({"long_name": "fluid particles among those the gauge averages (0: the gauge is dry, "
-                                    "its reading the wall particles' alone)", "coordinates": f"time step {coords}"})
+        for name, dtype, long_name, units in GAUGE_SERIES:
+            var = pr.createVariable(name, dtype, ("time", "station"), zlib=True, complevel=1, shuffle=True)
+            var.setncatts({"long_name": long_name, "coordinates": f"time step {coords}"})
+            if units == "Pa":
+                var.setncatts({"units": units, "standard_name": "sea_water_pressure_due_to_sea_water"})
         step = pr.createVariable("step", "i8", ("time",))
         step.long_name = "time step number"
         # per-step solver statistics live in a group: they are not gauge time series

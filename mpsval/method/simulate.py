@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
+import xarray as xr
 
-from mpsval.cases import Case
+from mpsval.cases import SAMPLING_RULE, Case
 from mpsval.method.options import MethodOptions, resolve
 from mpsval.method.probes import GaugeReadings
 from mpsval.method.schedule import OutputSchedule, StepSchedule
+from mpsval.method.series import GAUGE_SERIES, TIME_LONG_NAME, statistics_variables
 from mpsval.method.step import Simulation, StepStats
 
 
@@ -51,8 +53,34 @@ class SimulationResult:
     snapshots: list[Snapshot]
     stats: list[StepStats]
 
-    def probe(self, name: str) -> np.ndarray:
-        return self.pressure[:, self.probe_names.index(name)]
+    def to_xarray(self) -> xr.Dataset:
+        """The series of every step as probes.nc holds them (mpsval.method.series names and
+        describes them): the gauge readings over (time, station), the solver statistics over time
+        (all but n_inactive, which only the run archive records), with the coordinates time (float
+        seconds since the start), step, station (the gauge names), station_x and station_z (m)."""
+        readings = {name: (("time", "station"), getattr(self, name), _attributes(long_name, units))
+                    for name, _, long_name, units in GAUGE_SERIES}
+        held = {field.name for field in fields(StepStats)}
+        dim = self.snapshots[0].pos.shape[1]
+        statistics = {name: ("time", np.array([getattr(s, name) for s in self.stats], dtype=dtype),
+                             _attributes(long_name, units))
+                      for name, dtype, long_name, units in statistics_variables(dim) if name in held}
+        positions = np.array([g.position for g in self.case.gauges], dtype=np.float64).reshape(len(self.probe_names), -1)
+        coords = {"time": ("time", self.times, _attributes(TIME_LONG_NAME, "s")),
+                  "step": ("time", np.array([s.step for s in self.stats], dtype=np.int64),
+                           {"long_name": "time step number"}),
+                  "station": ("station", list(self.probe_names), {"long_name": "gauge name"}),
+                  "station_x": ("station", positions[:, 0], _attributes("x position of the gauge", "m")),
+                  "station_z": ("station", positions[:, -1], _attributes("z position of the gauge", "m"))}
+        return xr.Dataset(readings | statistics, coords=coords,
+                          attrs={"mpsval_case": self.case.name, "mpsval_dx": self.dx, "sampling_rule": SAMPLING_RULE})
+
+    def probe(self, name: str) -> xr.DataArray:
+        """The reading of gauge ``name`` at every step (Pa, rule mean-within-radius) over its time
+        coordinate (float seconds since the start); ``.values`` is the NumPy array."""
+        if name not in self.probe_names:
+            raise ValueError(f"no gauge {name!r}; the case's gauges: {', '.join(self.probe_names) or 'none'}")
+        return self.to_xarray()["pressure"].sel(station=name)
 
     def seconds(self) -> dict[str, float]:
         total: dict[str, float] = {}
@@ -60,6 +88,10 @@ class SimulationResult:
             for key, value in s.seconds.items():
                 total[key] = total.get(key, 0.0) + value
         return total
+
+
+def _attributes(long_name: str, units: str | None) -> dict[str, str]:
+    return {"long_name": long_name} | ({"units": units} if units else {})
 
 
 class _Recorder:
