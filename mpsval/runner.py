@@ -249,7 +249,9 @@ def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end:
         checkpoint_every: int = 10, on_leave: str | None = None, threads: int | None = None,
         argv: list[str] | None = None, max_steps: int = MAX_STEPS, check_memory: bool = True) -> RunOutcome:
     """Runs a resolved case (see prepare) into out_dir, or resumes the run there (to its t_end,
-    or to ``extend_t_end``); ``on_leave`` overrides the case's choice."""
+    or to ``extend_t_end``); ``on_leave`` overrides the case's choice. The run's lock files are
+    removed when it ends, also when it fails or is stopped by a signal; a killed run leaves them,
+    and the next writer takes the lock over."""
     out_dir = Path(out_dir)
     if checkpoint_every < 1:
         raise RunInputError(f"checkpoint_every = {checkpoint_every} must be at least 1")
@@ -269,8 +271,11 @@ def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end:
                        "choose another --out") from error
     try:
         lock = ra.RunLock(out_dir)
-    except ra.ArchiveError as error:
+    except ra.RunBusyError as error:
         raise RunInputError(str(error)) from error
+    except OSError as error:
+        raise RunInputError(f"cannot lock {out_dir} for writing: {error.strerror or error}; resume a copy of it "
+                            "in a writable place (mpsval run --resume --out COPY)") from error
     try:
         return _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave, argv, max_steps,
                            check_memory, lock, created)

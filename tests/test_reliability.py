@@ -5,12 +5,14 @@ snapshot leaves the trusted content (ra.trusted_digest) unchanged, and the resum
 the uninterrupted one. No tolerance anywhere: a resumed run is bitwise the same run."""
 
 import contextlib
+import fcntl
 import os
 import random
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import netCDF4
@@ -43,6 +45,10 @@ def run_argv(case_file, out, *extra):
 
 def resume_argv(out):
     return ["run", "--resume", "--out", str(out), "--checkpoint-every", EVERY]
+
+
+def lock_files(run_dir) -> list[str]:
+    return sorted(p.name for p in run_dir.glob("*.lock"))
 
 
 def subprocess_command(argv):
@@ -85,6 +91,58 @@ def stopped_run(case_file, tmp_path, monkeypatch):
         assert main(run_argv(case_file, out)) == 1
     assert ra.archive_counts(out)["snapshots"] == 14
     return out
+
+
+def test_a_run_leaves_no_lock_files_when_it_ends_or_fails_and_a_refused_one_none_either(case_file, stopped_run,
+                                                                                          tmp_path):
+    # the bug: run.lock and snapshot.lock stayed in every finished run directory
+    assert lock_files(stopped_run) == []  # stopped by a blow-up at step 138
+    assert main(resume_argv(stopped_run)) == 0
+    assert lock_files(stopped_run) == []  # finished
+    assert main(resume_argv(stopped_run)) == 2  # refused after taking the lock: complete already
+    assert lock_files(stopped_run) == []
+
+
+@pytest.mark.parametrize("meanwhile", ["removed", "replaced"])
+def test_a_lock_won_on_a_lock_file_no_longer_there_is_taken_again_on_the_file_there_now(tmp_path, monkeypatch,
+                                                                                      meanwhile):
+    # a writer removes run.lock as it ends; a second writer that opened the file before and wins
+    # its flock after must not take that for the lock: a third one would lock the file at the
+    # path (new, or made meanwhile) and two would write the run. The second is held between its
+    # open and its flock until the first has ended (and a third has locked a new file).
+    monkeypatch.setattr(ra.RunLock, "RETRY_SECONDS", 0.0)
+    first = ra.RunLock(tmp_path)
+    opened, ended = threading.Event(), threading.Event()
+    flock = fcntl.flock
+
+    def flock_once_the_first_writer_has_ended(fd, operation):
+        if threading.current_thread() is contender and not opened.is_set():
+            opened.set()
+            assert ended.wait(timeout=60)
+        flock(fd, operation)
+    monkeypatch.setattr(ra.fcntl, "flock", flock_once_the_first_writer_has_ended)
+    second = {}
+
+    def lock():
+        try:
+            second["lock"] = ra.RunLock(tmp_path)
+        except ra.RunBusyError as error:
+            second["busy"] = error
+    contender = threading.Thread(target=lock)
+    contender.start()
+    assert opened.wait(timeout=60)
+    first.release()  # removes the file the second has open
+    third = ra.RunLock(tmp_path) if meanwhile == "replaced" else None
+    ended.set()
+    contender.join(timeout=60)
+    if third is None:
+        with pytest.raises(ra.RunBusyError):
+            ra.RunLock(tmp_path)
+        second["lock"].release()
+    else:
+        assert set(second) == {"busy"}
+        third.release()
+    assert lock_files(tmp_path) == []
 
 
 def test_resume_rewrites_probe_rows_counted_complete_past_the_last_snapshot(stopped_run, reference):
@@ -260,7 +318,7 @@ def test_signal_stops_with_interrupted_and_a_live_run_is_readable(case_file, ref
     err = process.stderr.read().strip().splitlines()
     name = signal.Signals(signum).name
     assert len(err) == 1 and f"interrupted by {name}" in err[0] and "--resume" in err[0], err
-    assert '"status": "interrupted"' in (out / ra.RUN).read_text()
+    assert '"status": "interrupted"' in (out / ra.RUN).read_text() and lock_files(out) == []
     assert_prefix_kept(out, before)
     assert main(resume_argv(out)) == 0
     assert_equals(out, reference)
@@ -308,6 +366,7 @@ def test_kill_9_during_a_run_and_during_its_resumes(case_file, reference, tmp_pa
             def ready(held, target=target):
                 return held >= target
         kill_9_when(process, out, ready, count)
+        assert lock_files(out) == [ra.LOCK, ra.SNAPSHOT_LOCK]  # a killed writer's stay, to be taken over
         assert_prefix_kept(out, before)
         if digest is not None and ra.archive_counts(out)["snapshots"] == count:
             assert ra.trusted_digest(out) == digest, f"attempt {attempt}: killed before a new snapshot"

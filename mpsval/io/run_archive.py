@@ -16,6 +16,8 @@ never loses a completed snapshot.
   ``run.json`` (argv, versions, git commit, status with PID, host and heartbeat), ``mpsval.log``.
 - ``run.lock``: flock'd by the one process writing the run, holding its PID and host;
   ``snapshot.lock``: held exclusively while a snapshot is written and shared by mpsval's readers.
+  Both exist while the run's writer does: it removes them when it ends (a killed writer leaves
+  them, and a stale run.lock is taken over).
 
 What readers trust (:func:`trusted_digest` hashes exactly this): case.toml, the attributes of both
 files and of their groups, the static variables, the first ``mpsval_last_complete_snapshot``
@@ -187,7 +189,6 @@ class RunWriter:
         part = sim.particles
         n, dim = part.n, part.dim
         (self.run_dir / CHECKPOINTS).mkdir(parents=True, exist_ok=True)
-        (self.run_dir / SNAPSHOT_LOCK).touch()
         ds = self.particles = netCDF4.Dataset(self.run_dir / PARTICLES, "w", format="NETCDF4")
         ds.setncatts({**global_attributes(f"mpsval run: {sim.case.name}",
                                           f"MPS particle snapshots of case {sim.case.name}: {sim.case.description}",
@@ -451,44 +452,90 @@ def holder() -> dict:
     return {"pid": os.getpid(), "host": socket.gethostname()}
 
 
+def _open_locked(path: Path, flags: int, operation: int) -> int | None:
+    """A descriptor of the file at ``path`` holding the flock ``operation``, or None when there is
+    no such file (``flags`` without O_CREAT); OSError (BlockingIOError for a non-blocking lock
+    held elsewhere) as os.open and fcntl.flock raise it. A lock file is removed by its holder
+    while it holds it (RunLock.release), so a process that opened it before and won its lock
+    after holds a file nobody else sees: it retries on the file that is at ``path`` now."""
+    while True:
+        try:
+            fd = os.open(path, flags, 0o644)
+        except FileNotFoundError:
+            if flags & os.O_CREAT:
+                raise
+            return None
+        try:
+            fcntl.flock(fd, operation)
+            opened = os.fstat(fd)
+            current = os.stat(path)
+        except FileNotFoundError:  # removed since it was opened
+            os.close(fd)
+            continue
+        except BaseException:
+            os.close(fd)
+            raise
+        if (opened.st_dev, opened.st_ino) == (current.st_dev, current.st_ino):
+            return fd
+        os.close(fd)
+
+
 class RunLock:
-    """One writer per run directory: an exclusive flock on run.lock, which names its holder.
+    """One writer per run directory: an exclusive flock on run.lock, which names its holder, and
+    snapshot.lock created for the readers; both are removed by :meth:`release`.
 
     The kernel drops a flock when its process dies, so a lock file still naming a process that
-    holds no lock is stale and taken over (``stale`` says whose it was)."""
+    holds no lock is stale and taken over (``stale`` says whose it was). A directory that cannot
+    be written raises os.open's OSError, a run locked by a live writer RunBusyError."""
 
     #: a reader's liveness probe (writer_alive) holds the lock shared for microseconds; a writer
     #: retries for this long before it calls the run busy
     RETRY_SECONDS = 1.0
 
     def __init__(self, run_dir: Path):
-        path = Path(run_dir) / LOCK
-        try:
-            self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as error:
-            raise ArchiveError(f"cannot lock {run_dir} for writing: {error.strerror or error}; resume a copy of it "
-                               "in a writable place (mpsval run --resume --out COPY)") from error
+        self.run_dir = Path(run_dir)
+        path = self.run_dir / LOCK
         deadline = wallclock.monotonic() + self.RETRY_SECONDS
         while True:
             try:
-                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                self.fd = _open_locked(path, os.O_RDWR | os.O_CREAT, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 break
             except BlockingIOError:
                 if wallclock.monotonic() < deadline:
                     wallclock.sleep(0.05)
                     continue
-                owner = os.pread(self.fd, 256, 0).decode(errors="replace").strip() or "another process"
-                os.close(self.fd)
-                raise RunBusyError(f"{run_dir} is being written by {owner}; wait for it to finish or stop it, "
-                                   "then --resume") from None
+                try:
+                    owner = path.read_bytes()[:256].decode(errors="replace").strip()
+                except OSError:  # released and removed just now
+                    owner = ""
+                raise RunBusyError(f"{run_dir} is being written by {owner or 'another process'}; wait for it to "
+                                   "finish or stop it, then --resume") from None
         self.stale = os.pread(self.fd, 256, 0).decode(errors="replace").strip() or None
         os.ftruncate(self.fd, 0)
         me = holder()
         os.pwrite(self.fd, f"pid {me['pid']} on host {me['host']}\n".encode(), 0)
+        try:
+            (self.run_dir / SNAPSHOT_LOCK).touch()
+        except OSError:
+            self.release()
+            raise
 
     def release(self) -> None:
-        os.ftruncate(self.fd, 0)
-        os.close(self.fd)
+        """Removes snapshot.lock (once no reader holds it) and run.lock, each while holding it, and
+        unlocks. A directory removed meanwhile (a refused new run) has nothing left to remove; one
+        that can no longer be written keeps the files, emptied as a killed writer's are not."""
+        try:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self.fd, 0)
+                snapshot = _open_locked(self.run_dir / SNAPSHOT_LOCK, os.O_RDWR, fcntl.LOCK_EX)
+                if snapshot is not None:
+                    try:
+                        os.unlink(self.run_dir / SNAPSHOT_LOCK)
+                    finally:
+                        os.close(snapshot)
+                os.unlink(self.run_dir / LOCK)
+        finally:
+            os.close(self.fd)
 
 
 class RunBusyError(ArchiveError):
@@ -498,35 +545,34 @@ class RunBusyError(ArchiveError):
 def writer_alive(run_dir: Path) -> bool:
     """Whether a process holds the run's writer lock now."""
     try:
-        fd = os.open(Path(run_dir) / LOCK, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        return False
+        fd = _open_locked(Path(run_dir) / LOCK, os.O_RDONLY, fcntl.LOCK_SH | fcntl.LOCK_NB)
     except BlockingIOError:
         return True
-    finally:
+    except OSError:
+        return False
+    if fd is not None:
         os.close(fd)
+    return False
 
 
 @contextlib.contextmanager
 def snapshot_lock(run_dir: Path, exclusive: bool):
     """Held exclusively while a snapshot is written and shared while mpsval reads, so that a
-    reader of a live run never sees a snapshot half written (a run without the file, or a
-    read-only one, is read without it)."""
+    reader of a live run never sees a snapshot half written (a run without the file, as a finished
+    one is, or a read-only one is read without it)."""
+    path = Path(run_dir) / SNAPSHOT_LOCK
+    if exclusive:
+        fd = _open_locked(path, os.O_RDWR | os.O_CREAT, fcntl.LOCK_EX)
+    else:
+        try:
+            fd = _open_locked(path, os.O_RDONLY, fcntl.LOCK_SH)
+        except OSError:
+            fd = None
     try:
-        fd = os.open(Path(run_dir) / SNAPSHOT_LOCK, (os.O_RDWR | os.O_CREAT) if exclusive else os.O_RDONLY)
-    except OSError:
-        if exclusive:
-            raise
-        yield
-        return
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
         yield
     finally:
-        os.close(fd)
+        if fd is not None:
+            os.close(fd)
 
 
 class NotARunError(ArchiveError):
