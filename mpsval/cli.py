@@ -34,8 +34,11 @@ def command_vv(args: argparse.Namespace) -> int:
     if args.data_dir is not None and not args.data_dir.is_dir():
         raise UsageError(f"data directory {args.data_dir} does not exist")
     workers = campaign.Workers(args.scheduler, args.workers, usable_threads(args.threads, "vv"))
-    path = campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True),
-                        data_dir=args.data_dir, workers=workers)
+    try:
+        path = campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True),
+                            data_dir=args.data_dir, workers=workers)
+    except campaign.CampaignInputError as error:
+        raise UsageError(str(error)) from error
     from mpsval.io.vv_archive import read_vv_archive
 
     failures = campaign.strict_failures(read_vv_archive(path))

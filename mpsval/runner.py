@@ -274,8 +274,9 @@ def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end:
     except ra.RunBusyError as error:
         raise RunInputError(str(error)) from error
     except OSError as error:
-        raise RunInputError(f"cannot lock {out_dir} for writing: {error.strerror or error}; resume a copy of it "
-                            "in a writable place (mpsval run --resume --out COPY)") from error
+        advice = ("resume a copy of it in a writable place (mpsval run --resume --out COPY)" if resume
+                  else "choose another --out")
+        raise RunInputError(f"--out {out_dir} cannot be written ({error.strerror or error}); {advice}") from error
     try:
         return _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave, argv, max_steps,
                            check_memory, lock, created)

@@ -1,13 +1,17 @@
 """`mpsval vv` and `mpsval report`."""
 
 import shutil
+import socket
 import subprocess
 import sys
 from pathlib import Path
 
+import dask
 import pytest
+from test_reliability import read_only_directory
 
 from mpsval import cli
+from mpsval.vv import campaign
 
 BIN = Path(sys.executable).parent
 
@@ -69,3 +73,49 @@ def test_data_dir_defaults(monkeypatch, tmp_path):
 def test_missing_data_dir_is_refused(tmp_path, capsys):
     assert cli.main(["vv", "--data-dir", str(tmp_path / "absent"), "--out", str(tmp_path)]) == 2  # bad input
     assert "does not exist" in capsys.readouterr().err
+
+
+@pytest.fixture
+def nothing_starts(monkeypatch):
+    """Fails the test if the campaign starts: its verification or a cluster for its runs."""
+    def started(*args, **kwargs):
+        raise AssertionError("the campaign started")
+    monkeypatch.setattr(campaign.cv, "consistency", started)
+    monkeypatch.setattr(campaign, "LocalCluster", started)
+
+
+def one_error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unexpected" not in err[0], err
+    return err[0]
+
+
+def test_an_out_that_is_a_file_is_refused_before_anything_starts(tmp_path, capsys, nothing_starts):
+    # the bug: about 55 runs started, each failing, before the campaign failed on the archive
+    path = tmp_path / "a-file"
+    path.write_text("the user's own")
+    assert cli.main(["vv", "--out", str(path)]) == 2
+    assert f"--out {path} exists and is not a directory" in one_error_line(capsys)
+    assert path.read_text() == "the user's own"
+
+
+def test_an_out_that_cannot_be_written_is_refused_before_anything_starts(tmp_path, capsys, nothing_starts):
+    with read_only_directory(tmp_path / "read-only") as out:
+        assert cli.main(["vv", "--out", str(out)]) == 2
+        line = one_error_line(capsys)
+        assert f"--out {out} cannot be written" in line and "choose another --out" in line
+        assert list(out.iterdir()) == []
+
+
+def test_an_unreachable_scheduler_is_refused_naming_it_before_anything_starts(tmp_path, capsys, nothing_starts):
+    # the bug: "unexpected OSError" after Dask's connect timeout. Nothing listens on the port
+    # (bound and closed again here); a 1 s connect timeout keeps the test short
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{probe.getsockname()[1]}"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        assert cli.main(["vv", "--scheduler", address, "--out", str(tmp_path / "vv")]) == 2
+    line = one_error_line(capsys)
+    assert f"--scheduler {address}: cannot connect" in line and "dask scheduler" in line
+    assert not (tmp_path / "vv" / campaign.ARCHIVE_NAME).exists() and not (tmp_path / "vv" / "runs").exists()
+

@@ -450,6 +450,39 @@ def test_resume_on_a_read_only_file_system_is_one_line_and_changes_nothing(stopp
         assert main(["info", str(out)]) == 0  # readers need no write access
 
 
+@contextlib.contextmanager
+def read_only_directory(path):
+    """An empty directory at path that this process cannot write: mode 0o555, or for root, whom
+    the mode does not stop, a read-only tmpfs (skips when neither can be had)."""
+    path.mkdir()
+    path.chmod(0o555)
+    try:
+        if not os.access(path, os.W_OK):
+            yield path
+            return
+        path.chmod(0o755)
+        path.rmdir()
+        with tmpfs(path, "64k") as remount:
+            remount("ro")
+            yield path
+    finally:
+        if path.exists():
+            path.chmod(0o755)
+
+
+def test_an_out_that_cannot_be_written_is_named_by_a_new_run_a_plot_and_an_export(case_file, stopped_run, tmp_path,
+                                                                                  capsys):
+    # the bugs: a new run was advised to resume a copy of what was never started; plot and
+    # export-vtk called the run's archive unreadable
+    with read_only_directory(tmp_path / "read-only") as out:
+        for argv in (run_argv(case_file, out), ["plot", str(stopped_run), "--out", str(out)],
+                     ["export-vtk", str(stopped_run), "--out", str(out)]):
+            assert main(argv) == 2, argv
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and f"--out {out} cannot be written" in err[0] and "choose another --out" in err[0], err
+            assert "resume" not in err[0] and list(out.iterdir()) == []
+
+
 def test_status_is_written_in_place_when_the_disk_has_no_room_for_a_copy(tmp_path, monkeypatch):
     ra.write_run_json(tmp_path, "running", {"pid": 1})
 

@@ -49,6 +49,7 @@ import io
 import json
 import os
 import socket
+import tempfile
 import time as wallclock
 from pathlib import Path
 
@@ -585,7 +586,8 @@ class RequestError(ArchiveError):
 
 
 def output_directory(out: Path) -> Path:
-    """The output directory ``out`` of a reader (plot, export-vtk), created if need be."""
+    """The output directory ``out`` of a command that writes outside a run (plot, export-vtk, vv),
+    created if need be; RequestError naming --out when it is a file or cannot be written."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise RequestError(f"--out {out} exists and is not a directory")
@@ -593,6 +595,11 @@ def output_directory(out: Path) -> Path:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise RequestError(f"cannot create --out {out}: {error.strerror or error}") from error
+    try:
+        tempfile.TemporaryFile(dir=out).close()
+    except OSError as error:
+        raise RequestError(f"--out {out} cannot be written ({error.strerror or error}); choose another --out") \
+            from error
     return out
 
 

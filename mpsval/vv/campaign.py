@@ -12,7 +12,8 @@ on a file system the workers share). Each task writes its own archive under ``ru
 whose archive is there with the same key is reused, so an interrupted campaign resumes and a
 finished one reruns nothing. A failed task is reported with its one-line error; the campaign goes
 on. Workers x OpenMP threads per task <= cores, with passive waiting (the spinning default made
-two threads slower than one on a busy machine).
+two threads slower than one on a busy machine). An output directory that cannot be written and a
+scheduler that cannot be reached are refused (CampaignInputError) before anything starts.
 :func:`strict_failures` lists, from the archive, the gated checks that fail for an operator or a
 case that a preset uses (``mpsval vv --strict``).
 """
@@ -35,6 +36,7 @@ import xarray as xr
 from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
+from mpsval.io import run_archive
 from mpsval.io import vv_archive as archive
 from mpsval.method.options import PRESETS, MethodOptions
 from mpsval.vv import convergence as cv
@@ -45,6 +47,10 @@ from mpsval.vv.tasks import Task, TaskOutcome
 from mpsval.vv.validation import CaseRuns
 
 ARCHIVE_NAME = "vv.nc"
+
+
+class CampaignInputError(ValueError):
+    """A campaign refused before anything starts, for its input (the command line's exit 2)."""
 
 
 @dataclass(frozen=True)
@@ -174,25 +180,33 @@ def _collect(futures: dict, client: Client, bar: tqdm, outcomes: dict[Task, Task
                 + (" (reused)" if outcome.reused else f", {outcome.wall_seconds:.1f} s"))
 
 
+def _connect(workers: Workers, processes: int) -> tuple[LocalCluster | None, Client]:
+    """The client of the campaign's scheduler, and the LocalCluster when it is ours."""
+    if not workers.scheduler:
+        cluster = LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        return cluster, Client(cluster)
+    try:
+        return None, Client(workers.scheduler)
+    except (OSError, ValueError) as error:  # no scheduler there (OSError), an address Dask cannot read
+        raise CampaignInputError(f"--scheduler {workers.scheduler}: cannot connect ({error}); check the address "
+                                 "and that `dask scheduler` runs there") from error
+
+
 def run_tasks(tasks: list[Task], campaign_dir: Path, workers: Workers = Workers(),
               log: Callable[[str], None] = print, meanwhile: Callable[[], object] | None = None,
               ) -> tuple[dict[Task, TaskOutcome], object]:
     """Runs the tasks on Dask, and ``meanwhile()`` here while they run; returns each task's outcome
     (a task that raised is "failed: ..." with its one-line error) and what ``meanwhile`` returned.
     One progress bar with done / running / failed / reused counts (a log line per finished task
-    when stderr is not a terminal)."""
+    when stderr is not a terminal). CampaignInputError when the scheduler cannot be reached."""
     if not tasks:
         return {}, meanwhile() if meanwhile else None
     processes, threads = workers.local_sizes()
     environment = {"distributed.nanny.pre-spawn-environ.OMP_NUM_THREADS": threads,
                    "distributed.nanny.pre-spawn-environ.OMP_WAIT_POLICY": "passive"}
     with dask.config.set(environment):
-        if workers.scheduler:
-            cluster, client = None, Client(workers.scheduler)
-        else:
-            cluster = LocalCluster(n_workers=processes, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
-            client = Client(cluster)
+        cluster, client = _connect(workers, processes)
     log(f"  {len(tasks)} runs on {workers.scheduler or f'a LocalCluster of {processes} worker processes'}, "
         f"{threads} OpenMP thread(s) each")
     outcomes: dict[Task, TaskOutcome] = {}
@@ -222,9 +236,13 @@ def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_di
         workers: Workers = Workers()) -> Path:
     """Runs the campaign, writes ``out/vv.nc``, then the report; returns the archive.
     ``data_dir`` holds the experimental series (None: the validation records "no reference series"
-    where it needs them)."""
+    where it needs them). CampaignInputError, before anything starts, when ``out`` cannot be
+    written or the scheduler cannot be reached."""
     start = time.perf_counter()
-    out = Path(out)
+    try:
+        out = run_archive.output_directory(out)
+    except run_archive.RequestError as error:
+        raise CampaignInputError(str(error)) from error
 
     def stamp(line: str) -> None:
         log(f"  {time.perf_counter() - start:6.1f} s  {line}")
