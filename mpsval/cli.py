@@ -1,11 +1,11 @@
 """The `mpsval` command line (its contract: docs/design.md): one subcommand per function below.
 
     mpsval cases                                                     built-in cases
-    mpsval run CASE [--method PRESET] [--dx L0] [--t-end T] [--out DIR] [--threads N] [--resume]
+    mpsval run CASE [--method PRESET] [--dx L0] [--t-end T] [--out DIR] [--threads N] [--resume] [--quiet]
     mpsval info RUN_DIR                                              provenance and summary of a run
     mpsval export-vtk RUN_DIR [--every K]                            ParaView .vtp files + .pvd index
     mpsval plot RUN_DIR [--snapshot K ...]                           gauge pressures and snapshots as PNG
-    mpsval vv [--profile quick|full] [--out DIR] [--data-dir DIR] [--strict]   the V&V campaign + report
+    mpsval vv [--profile quick|full] [--out DIR] [--data-dir DIR] [--strict] [--quiet]   the V&V campaign + report
     mpsval report VV_DIR                                             rebuild the report (HTML, markdown, plots)
 """
 
@@ -29,6 +29,7 @@ def default_data_dir() -> Path | None:
 
 
 def command_vv(args: argparse.Namespace) -> int:
+    from mpsval.io.progress import Progress
     from mpsval.vv import campaign
 
     if args.data_dir is not None and not args.data_dir.is_dir():
@@ -36,7 +37,7 @@ def command_vv(args: argparse.Namespace) -> int:
     workers = campaign.Workers(args.scheduler, args.workers, usable_threads(args.threads, "vv"))
     try:
         path = campaign.run(campaign.PROFILES[args.profile], args.out, log=lambda line: print(line, flush=True),
-                            data_dir=args.data_dir, workers=workers)
+                            data_dir=args.data_dir, workers=workers, progress=Progress.on_stderr(args.quiet))
     except campaign.CampaignInputError as error:
         raise UsageError(str(error)) from error
     from mpsval.io.vv_archive import read_vv_archive
@@ -128,6 +129,7 @@ def _check_run_flags(args: argparse.Namespace) -> None:
 def command_run(args: argparse.Namespace) -> int:
     from mpsval import runner
     from mpsval.cases.schema import CaseFileError
+    from mpsval.io.progress import Progress
     from mpsval.method.options import OptionError
 
     _check_run_flags(args)
@@ -144,7 +146,8 @@ def command_run(args: argparse.Namespace) -> int:
         outcome = runner.run(case, out, resume=args.resume, extend_t_end=args.extend_t_end,
                              checkpoint_every=args.checkpoint_every, on_leave=args.on_leave,
                              threads=usable_threads(args.threads, "run"),
-                             argv=sys.argv, max_steps=args.max_steps, check_memory=not args.ignore_memory_check)
+                             argv=sys.argv, max_steps=args.max_steps, check_memory=not args.ignore_memory_check,
+                             progress=Progress.on_stderr(args.quiet, args.progress_every))
     except (CaseFileError, OptionError, ValueError) as error:
         raise UsageError(str(error)) from error
     except runner.RunError as error:
@@ -240,6 +243,12 @@ def positive_float(text: str) -> float:
     return value
 
 
+def add_quiet(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--quiet", action="store_true",
+                         help="no progress on stderr (the bar, or the lines when stderr is not a terminal); errors "
+                              "and warnings are still printed")
+
+
 class OneLineParser(argparse.ArgumentParser):
     """Usage errors as one line (argparse prints the usage block first) with exit 2."""
 
@@ -250,6 +259,7 @@ class OneLineParser(argparse.ArgumentParser):
 def _add_run_commands(commands) -> None:
     from mpsval import runner
     from mpsval.cases import ON_LEAVE
+    from mpsval.io.progress import DEFAULT_EVERY
     from mpsval.method.options import PRESETS
 
     cases = commands.add_parser("cases", help="list the built-in cases", description="Built-in cases with a one-line "
@@ -284,6 +294,10 @@ def _add_run_commands(commands) -> None:
     run.add_argument("--on-leave", choices=ON_LEAVE,
                      help="a fluid particle leaving the domain stops the run or is deactivated and counted "
                           "(default: the case's on_leave, else stop)")
+    run.add_argument("--progress-every", type=positive_float, default=DEFAULT_EVERY, metavar="SECONDS",
+                     help="when stderr is not a terminal (a file, a pipe, a batch job), a progress line every "
+                          f"SECONDS of wall time (default {DEFAULT_EVERY:g}); on a terminal a progress bar")
+    add_quiet(run)
     run.set_defaults(handler=command_run)
 
     info = commands.add_parser("info", help="provenance and a summary of a run archive",
@@ -340,6 +354,7 @@ def parser() -> argparse.ArgumentParser:
                     help="worker processes of the LocalCluster (default: one per core)")
     vv.add_argument("--threads", type=positive_int, metavar="N",
                     help="OpenMP threads per run (default: cores // workers, at least 1)")
+    add_quiet(vv)
     vv.set_defaults(handler=command_vv)
 
     report = commands.add_parser("report", help="rebuild the report from an existing V&V archive",

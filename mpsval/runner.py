@@ -26,6 +26,7 @@ from pathlib import Path
 from mpsval.cases import Case
 from mpsval.cases.schema import case_to_toml, check_geometry, load_case
 from mpsval.io import run_archive as ra
+from mpsval.io.progress import QUIET, Progress
 from mpsval.kernels import compiled as fk
 from mpsval.method.options import MethodOptions, resolve
 from mpsval.method.schedule import OutputSchedule
@@ -52,6 +53,8 @@ DT_REMEDIES = {"courant": "a larger dx, or look for particles accelerating witho
                "acceleration": "a smaller dx, or look for particles accelerating without bound (a blow-up)",
                "growth": "time_step_speed = free-fall (the growth limit only follows a dt that fell)"}
 SIGNAL_NAMES = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
+#: the progress bar of a run on a terminal: simulated time against t_end
+BAR_FORMAT = "{l_bar}{bar}| t = {n:.4f}/{total:.4g} s [{elapsed}<{remaining}{postfix}]"
 
 
 class RunError(RuntimeError):
@@ -97,13 +100,6 @@ def _log_to(run_dir: Path) -> logging.Handler:
     LOGGER.addHandler(handler)
     LOGGER.setLevel(logging.INFO)
     return handler
-
-
-def _progress_bar(t_end: float, start: float):
-    from tqdm import tqdm
-
-    return tqdm(total=t_end, initial=start, unit="s", disable=not sys.stderr.isatty(), dynamic_ncols=True,
-                bar_format="{l_bar}{bar}| t = {n:.4f}/{total:.4g} s [{elapsed}<{remaining}{postfix}]")
 
 
 def prepare(case: Case, out_dir: Path, method=None, dx=None, t_end=None, options=None) -> Case:
@@ -247,11 +243,13 @@ def _resumable(out_dir: Path, extend_t_end: float | None) -> _Resume:
 
 def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end: float | None = None,
         checkpoint_every: int = 10, on_leave: str | None = None, threads: int | None = None,
-        argv: list[str] | None = None, max_steps: int = MAX_STEPS, check_memory: bool = True) -> RunOutcome:
+        argv: list[str] | None = None, max_steps: int = MAX_STEPS, check_memory: bool = True,
+        progress: Progress = QUIET) -> RunOutcome:
     """Runs a resolved case (see prepare) into out_dir, or resumes the run there (to its t_end,
-    or to ``extend_t_end``); ``on_leave`` overrides the case's choice. The run's lock files are
-    removed when it ends, also when it fails or is stopped by a signal; a killed run leaves them,
-    and the next writer takes the lock over."""
+    or to ``extend_t_end``); ``on_leave`` overrides the case's choice, ``progress`` says where
+    the progress goes (default: nowhere; the log has it). The run's lock files are removed when
+    it ends, also when it fails or is stopped by a signal; a killed run leaves them, and the next
+    writer takes the lock over."""
     out_dir = Path(out_dir)
     if checkpoint_every < 1:
         raise RunInputError(f"checkpoint_every = {checkpoint_every} must be at least 1")
@@ -279,13 +277,13 @@ def run(case: Case | None, out_dir: Path, *, resume: bool = False, extend_t_end:
         raise RunInputError(f"--out {out_dir} cannot be written ({error.strerror or error}); {advice}") from error
     try:
         return _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave, argv, max_steps,
-                           check_memory, lock, created)
+                           check_memory, lock, created, progress)
     finally:
         lock.release()
 
 
 def _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave, argv, max_steps, check_memory,
-                lock, created) -> RunOutcome:
+                lock, created, progress) -> RunOutcome:
     if resume:
         resumed = _resumable(out_dir, extend_t_end)
         case, t_end, opts = resumed.case, resumed.t_end, resumed.options
@@ -356,7 +354,7 @@ def _run_locked(case, out_dir, resume, extend_t_end, checkpoint_every, on_leave,
                 writer.checkpoint(schedule.next_time)
                 LOGGER.info("started %s with %s, dx = %g m, %d particles (%d fluid)", case.name, case.method,
                             case.dx, sim.particles.n, sim.n_fluid)
-            _loop(sim, writer, schedule, t_end, checkpoint_every, max_steps, out_dir)
+            _loop(sim, writer, schedule, t_end, checkpoint_every, max_steps, out_dir, progress)
         ra.write_run_json(out_dir, "complete", {"steps": sim.step_index, "time": sim.time, "heartbeat": _now()})
         LOGGER.info("finished at step %d, t = %.6g s", sim.step_index, sim.time)
     except RunInputError:
@@ -403,9 +401,8 @@ def _record(out_dir: Path, status: str, message: str) -> None:
 
 
 def _loop(sim: Simulation, writer: ra.RunWriter, schedule: OutputSchedule, t_end: float, checkpoint_every: int,
-          max_steps: int, out_dir: Path) -> None:
-    bar = _progress_bar(t_end, sim.time)
-    previous = [sim.time]
+          max_steps: int, out_dir: Path, progress: Progress) -> None:
+    meter = progress.meter("mpsval run", t_end, sim.time, bar_format=BAR_FORMAT)
     wall_start = wallclock.perf_counter()
 
     def record(sim: Simulation, stats, snapshot_due: bool) -> None:
@@ -416,16 +413,13 @@ def _loop(sim: Simulation, writer: ra.RunWriter, schedule: OutputSchedule, t_end
             if writer.snapshots % checkpoint_every == 0 or sim.finished(t_end):
                 writer.checkpoint(schedule.next_time)
             ra.write_run_json(out_dir, "running", {"heartbeat": _now(), "step": sim.step_index, "time": sim.time})
-            # the log is the progress report when stderr is not a terminal (no progress bar)
             LOGGER.info("snapshot %d at step %d, t = %.6g / %.6g s, dt = %.3g s, %.0f s wall", writer.snapshots - 1,
                         sim.step_index, sim.time, t_end, stats.dt, wallclock.perf_counter() - wall_start)
         _check_pace(sim, stats.dt, t_end, max_steps)
-        bar.set_postfix_str(f"dt={stats.dt:.2e} s, {sim.particles.n} particles, PPE {stats.ppe_iterations} it",
-                            refresh=False)
-        bar.update(sim.time - previous[0])
-        previous[0] = sim.time
+        meter.update(sim.time, f"dt={stats.dt:.2e} s, {sim.particles.n} particles, PPE {stats.ppe_iterations} it",
+                     f"step {sim.step_index}, t = {sim.time:.6g} / {t_end:.6g} s, dt = {stats.dt:.3g} s")
 
     try:
         sim.advance(t_end, schedule, [record])
     finally:
-        bar.close()
+        meter.close()

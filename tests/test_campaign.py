@@ -3,8 +3,10 @@ reported and not fatal; the three-grid study wired on the validation groups."""
 
 from __future__ import annotations
 
+import io
 import math
 import os
+import re
 import threading
 
 import numpy as np
@@ -13,6 +15,7 @@ import xarray as xr
 
 from mpsval.cases.builtin import builtin_case
 from mpsval.io import task_archive as ta
+from mpsval.io.progress import Progress
 from mpsval.kernels.constants import KIND_FLUID
 from mpsval.method.simulate import simulate
 from mpsval.method.step import SimulationError
@@ -49,19 +52,53 @@ def test_a_two_task_campaign_runs_on_two_worker_processes_and_a_rerun_runs_nothi
     assert list(ds.task_archive.values.ravel()) == [str(t.archive) for t in work]
 
 
+class WatchedStream(io.StringIO):
+    """stderr of the progress lines; ``reported`` is set at the first line."""
+
+    def __init__(self):
+        super().__init__()
+        self.reported = threading.Event()
+
+    def write(self, text):
+        written = super().write(text)
+        if "\n" in text:
+            self.reported.set()
+        return written
+
+
 def test_runs_are_reported_as_they_finish_while_the_verification_still_runs(tmp_path):
     # the bug: no run was reported before meanwhile() (the verification, 40 min in the full
-    # profile) returned, so the campaign showed no progress for that long
-    reported = threading.Event()
-
-    def log(line):
-        if "[1/1] hydrostatic mps" in line:
-            reported.set()
-
+    # profile) returned, so the campaign showed no progress for that long. A line per finished
+    # run: which run, k of n, its wall time, the campaign's so far and the time left
+    stream = WatchedStream()
     work = [Task("hydrostatic", "mps", 0.04, 1.0, 3)]
-    _, seen = campaign.run_tasks(work, tmp_path, campaign.Workers(processes=1, threads=1), log=log,
-                                 meanwhile=lambda: reported.wait(timeout=120))
+    _, seen = campaign.run_tasks(work, tmp_path, campaign.Workers(processes=1, threads=1), log=lambda line: None,
+                                 meanwhile=lambda: stream.reported.wait(timeout=120),
+                                 progress=Progress("lines", stream=stream))
     assert seen
+    assert re.fullmatch(r"mpsval vv: \[1/1\] hydrostatic mps dx = 0\.04 m: complete in \d+\.\d s; \d+ s wall so far, "
+                        r"ETA 0 s\n", stream.getvalue()), stream.getvalue()
+
+
+def test_the_time_left_follows_the_cost_of_the_runs_and_reused_runs_take_none(tmp_path):
+    # one worker runs the costlier run first (t_end / dx^3: 8 times the other's); a clock of 80 s
+    # per reading puts the first line at 80 s, with 1/9 of the cost left: 10 s (by the count of
+    # runs it would be 80 s). A rerun reuses both: a reused run says nothing of the time the other
+    # takes (counted as done work, it would make that 10 s), and once both are in nothing is left
+    work = [Task("hydrostatic", "mps", 0.08, 1.0, 3), Task("hydrostatic", "mps", 0.04, 1.0, 3)]
+    lines = []
+    for _ in range(2):
+        stream, clock = io.StringIO(), iter(range(0, 1000, 80)).__next__
+        campaign.run_tasks(work, tmp_path, campaign.Workers(processes=1, threads=1), log=lambda line: None,
+                           progress=Progress("lines", stream=stream, clock=clock))
+        lines.append(stream.getvalue().splitlines())
+    first, second = lines[0]
+    assert first.startswith("mpsval vv: [1/2] hydrostatic mps dx = 0.04 m: complete in ") and \
+        first.endswith("; 80 s wall so far, ETA 10 s"), lines
+    assert second.startswith("mpsval vv: [2/2] hydrostatic mps dx = 0.08 m: complete in ") and \
+        second.endswith("; 160 s wall so far, ETA 0 s"), lines
+    assert [line.partition(" m: ")[2] for line in lines[1]] == [
+        "complete (reused); 80 s wall so far, ETA unknown", "complete (reused); 160 s wall so far, ETA 0 s"], lines
 
 
 def test_a_failing_verification_stops_the_campaign_without_waiting_for_its_runs(tmp_path):

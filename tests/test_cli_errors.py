@@ -1,8 +1,18 @@
 """Every error path of the command line: one line on stderr, exit 2 for bad input and 1 for a
-failure, no traceback, and nothing written where nothing should be."""
+failure, no traceback, and nothing written where nothing should be; and what else a run puts on
+stderr: its progress (a bar on a terminal, lines elsewhere, none with --quiet). Tests that count
+the lines on stderr after a run pass --quiet: a run outlasting --progress-every adds lines."""
 
+import fcntl
+import io
+import os
+import pty
+import re
+import select
+import struct
 import subprocess
 import sys
+import termios
 
 import pytest
 from test_run_archive import SMALL_CASE
@@ -10,6 +20,7 @@ from test_run_archive import SMALL_CASE
 from mpsval import runner
 from mpsval.cli import main
 from mpsval.io import run_archive as ra
+from mpsval.io.progress import Progress
 
 # the archive tests' tank, shorter: 332 particles, 50 steps of 1 ms
 CASE = SMALL_CASE.replace("t_end = 0.3", "t_end = 0.05")
@@ -42,6 +53,10 @@ BAD_INPUT = {
                                  "--checkpoint-every: 0 is out of range"),
     "negative checkpoint interval": (["run", "{case}", "--checkpoint-every", "-1", "--out", "{tmp}/x"],
                                      "--checkpoint-every: -1 is out of range"),
+    "zero progress interval": (["run", "{case}", "--progress-every", "0", "--out", "{tmp}/x"],
+                               "--progress-every: 0 is out of range; it must be a finite number > 0"),
+    "progress interval not a number": (["run", "{case}", "--progress-every", "often", "--out", "{tmp}/x"],
+                                       "--progress-every: 'often' is not a number"),
     "resume with --dx": (["run", "--resume", "--out", "{run}", "--dx", "0.01"], "takes no --dx"),
     "resume with a CASE": (["run", "{case}", "--resume", "--out", "{run}"], "takes no CASE"),
     "resume with --t-end and --option": (["run", "--resume", "--out", "{run}", "--t-end", "1", "--option", "beta=0.9"],
@@ -103,7 +118,7 @@ def test_a_run_without_its_case_file_is_refused_both_ways_without_pointing_at_th
     # catches: the resume telling the user to rerun and the rerun telling them to resume, once the
     # run's case.toml is gone
     out = tmp_path / "run"
-    assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.002"]) == 0
+    assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.002", "--quiet"]) == 0
     (out / ra.CASE).unlink()
     assert main(["run", "--resume", "--out", str(out), "--extend-t-end", "0.004"]) == 2
     message = one_line(capsys)
@@ -115,7 +130,7 @@ def test_a_run_without_its_case_file_is_refused_both_ways_without_pointing_at_th
 
 def test_edited_case_is_refused_on_resume_with_how_to_start_anew(case_file, tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.03"]) == 0
+    assert main(["run", str(case_file), "--out", str(out), "--t-end", "0.03", "--quiet"]) == 0
     archive = (out / ra.PARTICLES).read_bytes(), (out / ra.PROBES).read_bytes()
     case = out / ra.CASE
     written = case.read_text()
@@ -223,3 +238,70 @@ def test_a_reader_that_goes_away_ends_the_command_quietly():
     stderr = process.stderr.read()
     assert process.wait(timeout=60) == 141
     assert stderr == ""
+
+
+class FakeClock:
+    """Seconds of wall time that pass only when the test says so."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_progress_lines_come_every_interval_of_wall_time_with_the_time_left():
+    # catches: a line per update instead of one per interval, a wrong wall time or time left
+    clock, stream = FakeClock(), io.StringIO()
+    meter = Progress("lines", every=10.0, stream=stream, clock=clock).meter("mpsval run", 1.0, 0.0)
+    for second in range(1, 36):  # 40 s of wall time to t = 1 s: t = second / 40
+        clock.now = float(second)
+        meter.update(second / 40, "postfix", f"step {second}, t = {second / 40:g} / 1 s")
+    meter.close()
+    assert stream.getvalue().splitlines() == [
+        "mpsval run: step 10, t = 0.25 / 1 s; 10 s wall so far, ETA 30 s",
+        "mpsval run: step 20, t = 0.5 / 1 s; 20 s wall so far, ETA 20 s",
+        "mpsval run: step 30, t = 0.75 / 1 s; 30 s wall so far, ETA 10 s"]
+    quiet = io.StringIO()
+    meter = Progress("quiet", stream=quiet, clock=clock).meter("mpsval run", 1.0, 0.0)
+    clock.now += 100.0
+    meter.update(1.0, "postfix", "the end")
+    assert quiet.getvalue() == ""
+    with pytest.raises(ValueError, match="progress mode 'loud' is none of bar, lines, quiet"):
+        Progress("loud")
+
+
+def test_the_bar_draws_on_a_terminal_that_reports_no_size():
+    # the bug: on a terminal of 0 x 0 (a pseudo-terminal nobody sized) tqdm drew no bar at all
+    main_side, terminal_side = pty.openpty()
+    fcntl.ioctl(terminal_side, termios.TIOCSWINSZ, struct.pack("HHHH", 0, 0, 0, 0))
+    with os.fdopen(main_side, "rb", buffering=0) as reader, os.fdopen(terminal_side, "w") as terminal:
+        assert os.get_terminal_size(terminal.fileno()) == (0, 0)
+        meter = Progress("bar", stream=terminal).meter("mpsval run", 1.0, 0.0)
+        for tenth in range(1, 11):
+            meter.update(tenth / 10, "dt=1e-03 s", "unused on a terminal")
+        meter.close()
+        drawn = b""
+        while select.select([reader], [], [], 0)[0]:
+            drawn += reader.read(65536)
+    last = drawn.decode().replace("\r\n", "\n").split("\r")[-1].strip()
+    assert last.startswith("100%|") and "dt=1e-03 s" in last and len(last) == 79, drawn  # 80 columns less one
+
+
+def test_a_run_with_stderr_in_a_file_prints_progress_lines_and_none_with_quiet(case_file, tmp_path):
+    # the bug: under `2> log` (nohup, CI, a batch job) a run printed nothing until its end. The
+    # interval is far below a step's wall time, so that every one of the 10 steps gets its line
+    lines = {}
+    for flags in ([], ["--quiet"]):
+        log = tmp_path / f"stderr{len(flags)}"
+        with open(log, "w") as stderr:
+            result = subprocess.run([sys.executable, "-m", "mpsval.cli", "run", str(case_file), "--t-end", "0.01",
+                                     "--out", str(tmp_path / f"run{len(flags)}"), "--progress-every", "1e-9", *flags],
+                                    stdout=subprocess.PIPE, stderr=stderr, text=True, timeout=120)
+        assert result.returncode == 0 and "10 steps to t = 0.01 s" in result.stdout, log.read_text()
+        lines[len(flags)] = log.read_text().splitlines()
+    pattern = re.compile(r"mpsval run: step (\d+), t = ([0-9.e-]+) / 0\.01 s, dt = 0\.001 s; \d+ s wall so far, "
+                         r"ETA (\d+ s|unknown)")
+    matches = [pattern.fullmatch(line) for line in lines[0]]
+    assert all(matches) and [int(m[1]) for m in matches] == list(range(1, 11)), lines[0]
+    assert lines[1] == []

@@ -119,3 +119,17 @@ def test_an_unreachable_scheduler_is_refused_naming_it_before_anything_starts(tm
     assert f"--scheduler {address}: cannot connect" in line and "dask scheduler" in line
     assert not (tmp_path / "vv" / campaign.ARCHIVE_NAME).exists() and not (tmp_path / "vv" / "runs").exists()
 
+
+@pytest.mark.parametrize("flags, mode", [([], "lines"), (["--quiet"], "quiet")])
+def test_vv_progress_goes_to_stderr_as_lines_and_quiet_silences_it(flags, mode, tmp_path, monkeypatch):
+    # stderr is not a terminal here: lines (one per finished run, campaign.run_tasks), or none
+    given = {}
+
+    def run(profile, out, **kwargs):
+        given["progress"] = kwargs["progress"]
+        return out / campaign.ARCHIVE_NAME
+    monkeypatch.setattr(campaign, "run", run)
+    monkeypatch.setattr(campaign, "strict_failures", lambda tree: [])
+    monkeypatch.setattr("mpsval.io.vv_archive.read_vv_archive", lambda path: None)
+    assert cli.main(["vv", "--out", str(tmp_path), *flags]) == 0
+    assert given["progress"].mode == mode and given["progress"].stream is None  # None: stderr

@@ -39,12 +39,13 @@ def case_file(tmp_path_factory):
     return path
 
 
+# --quiet: the tests count the lines on stderr, and a run outlasting --progress-every adds lines
 def run_argv(case_file, out, *extra):
-    return ["run", str(case_file), "--out", str(out), "--checkpoint-every", EVERY, *extra]
+    return ["run", str(case_file), "--out", str(out), "--checkpoint-every", EVERY, "--quiet", *extra]
 
 
 def resume_argv(out):
-    return ["run", "--resume", "--out", str(out), "--checkpoint-every", EVERY]
+    return ["run", "--resume", "--out", str(out), "--checkpoint-every", EVERY, "--quiet"]
 
 
 def lock_files(run_dir) -> list[str]:

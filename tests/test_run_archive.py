@@ -160,7 +160,7 @@ def failing_step(fail_at):
 def test_blow_up_stops_with_one_line_and_keeps_snapshots(case_file, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(Simulation, "step", failing_step(35))
     out = tmp_path / "run"
-    assert main(["run", str(case_file), "--out", str(out)]) == 1
+    assert main(["run", str(case_file), "--out", str(out), "--quiet"]) == 1  # no progress lines among the error's
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "step 35" in err[0] and "NaN" in err[0] and "complete snapshot" in err[0]
     with ra.open_particles(out) as ds:
@@ -178,7 +178,7 @@ def test_full_disk_stops_with_one_line_and_keeps_snapshots(case_file, tmp_path, 
         original(self, output_time)
     monkeypatch.setattr(ra.RunWriter, "snapshot", snapshot)
     out = tmp_path / "run"
-    assert main(["run", str(case_file), "--out", str(out)]) == 1
+    assert main(["run", str(case_file), "--out", str(out), "--quiet"]) == 1  # no progress lines among the error's
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "No space left on device" in err[0] and "--resume" in err[0]
     with ra.open_particles(out) as ds:

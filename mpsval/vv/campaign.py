@@ -23,7 +23,6 @@ from __future__ import annotations
 import logging
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -34,10 +33,10 @@ import dask
 import numpy as np
 import xarray as xr
 from distributed import Client, LocalCluster, as_completed
-from tqdm import tqdm
 
 from mpsval.io import run_archive
 from mpsval.io import vv_archive as archive
+from mpsval.io.progress import QUIET, Meter, Progress
 from mpsval.method.options import PRESETS, MethodOptions
 from mpsval.vv import convergence as cv
 from mpsval.vv import report
@@ -158,10 +157,13 @@ def _one_line(error: BaseException) -> str:
     return f"failed: {type(error).__name__}: {text[0] if text else ''}"
 
 
-def _collect(futures: dict, client: Client, bar: tqdm, outcomes: dict[Task, TaskOutcome],
-             log: Callable[[str], None]) -> None:
-    """Fills ``outcomes`` as the futures finish, with the bar (or a log line per run) up to date."""
+def _collect(futures: dict, client: Client, meter: Meter, outcomes: dict[Task, TaskOutcome]) -> None:
+    """Fills ``outcomes`` as the futures finish, with the progress up to date: per finished run
+    the counts, and a line naming the run, k of n and its wall time. The time left is estimated
+    from the finished runs' share of the cost of the runs not reused (a reused run takes none)."""
     failed = reused = 0
+    total_cost = sum(map(_cost, futures.values()))
+    done_cost = reused_cost = 0.0
     for future in as_completed(futures):
         task = futures[future]
         try:
@@ -171,13 +173,16 @@ def _collect(futures: dict, client: Client, bar: tqdm, outcomes: dict[Task, Task
         outcomes[task] = outcome
         failed += outcome.status.startswith("failed")
         reused += outcome.reused
+        if outcome.reused:
+            reused_cost += _cost(task)
+        else:
+            done_cost += _cost(task)
         running = sum(len(keys) for keys in client.processing().values())
-        bar.set_postfix_str(f"done {len(outcomes)}, running {running}, failed {failed}, reused {reused}",
-                            refresh=False)
-        bar.update(1)
-        if bar.disable:
-            log(f"  [{len(outcomes)}/{len(futures)}] {task.case} {task.preset} dx = {task.dx:g} m: {outcome.status}"
-                + (" (reused)" if outcome.reused else f", {outcome.wall_seconds:.1f} s"))
+        to_run = total_cost - reused_cost
+        meter.update(len(outcomes), f"done {len(outcomes)}, running {running}, failed {failed}, reused {reused}",
+                     f"[{len(outcomes)}/{len(futures)}] {task.case} {task.preset} dx = {task.dx:g} m: {outcome.status}"
+                     + (" (reused)" if outcome.reused else f" in {outcome.wall_seconds:.1f} s"),
+                     fraction=done_cost / to_run if to_run > 0 else 1.0)
 
 
 def _connect(workers: Workers, processes: int) -> tuple[LocalCluster | None, Client]:
@@ -195,11 +200,11 @@ def _connect(workers: Workers, processes: int) -> tuple[LocalCluster | None, Cli
 
 def run_tasks(tasks: list[Task], campaign_dir: Path, workers: Workers = Workers(),
               log: Callable[[str], None] = print, meanwhile: Callable[[], object] | None = None,
-              ) -> tuple[dict[Task, TaskOutcome], object]:
+              progress: Progress = QUIET) -> tuple[dict[Task, TaskOutcome], object]:
     """Runs the tasks on Dask, and ``meanwhile()`` here while they run; returns each task's outcome
     (a task that raised is "failed: ..." with its one-line error) and what ``meanwhile`` returned.
-    One progress bar with done / running / failed / reused counts (a log line per finished task
-    when stderr is not a terminal). CampaignInputError when the scheduler cannot be reached."""
+    ``progress``: a bar with done / running / failed / reused counts, or a line per finished run
+    with the time left (default: none). CampaignInputError when the scheduler cannot be reached."""
     if not tasks:
         return {}, meanwhile() if meanwhile else None
     processes, threads = workers.local_sizes()
@@ -210,22 +215,22 @@ def run_tasks(tasks: list[Task], campaign_dir: Path, workers: Workers = Workers(
     log(f"  {len(tasks)} runs on {workers.scheduler or f'a LocalCluster of {processes} worker processes'}, "
         f"{threads} OpenMP thread(s) each")
     outcomes: dict[Task, TaskOutcome] = {}
-    bar = tqdm(total=len(tasks), unit="run", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+    meter = progress.meter("mpsval vv", len(tasks), unit="run", every=0.0)
     try:
         futures = {client.submit(val.execute, task, Path(campaign_dir), threads, pure=False, priority=_cost(task),
                                  key=f"{task.case}/{task.preset}/dx={task.dx:g}"): task
                    for task in sorted(tasks, key=_cost, reverse=True)}
         # the runs are reported as they finish, while meanwhile() (the verification) runs here
         with ThreadPoolExecutor(max_workers=1) as reporter:
-            progress = reporter.submit(_collect, futures, client, bar, outcomes, log)
+            reporting = reporter.submit(_collect, futures, client, meter, outcomes)
             try:
                 other = meanwhile() if meanwhile else None
             except BaseException:
                 client.cancel(list(futures))  # so that the reporter ends now, not when the runs would have
                 raise
-            progress.result()
+            reporting.result()
     finally:
-        bar.close()
+        meter.close()
         client.close()
         if cluster is not None:
             cluster.close()
@@ -233,11 +238,12 @@ def run_tasks(tasks: list[Task], campaign_dir: Path, workers: Workers = Workers(
 
 
 def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_dir: Path | None = None,
-        workers: Workers = Workers()) -> Path:
+        workers: Workers = Workers(), progress: Progress = QUIET) -> Path:
     """Runs the campaign, writes ``out/vv.nc``, then the report; returns the archive.
     ``data_dir`` holds the experimental series (None: the validation records "no reference series"
-    where it needs them). CampaignInputError, before anything starts, when ``out`` cannot be
-    written or the scheduler cannot be reached."""
+    where it needs them); ``log`` gets the campaign's stages, ``progress`` the runs' progress.
+    CampaignInputError, before anything starts, when ``out`` cannot be written or the scheduler
+    cannot be reached."""
     start = time.perf_counter()
     try:
         out = run_archive.output_directory(out)
@@ -265,7 +271,7 @@ def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_di
         log(f"validation against experiment: {', '.join(validation)} ({', '.join(profile.presets)}); reference data "
             f"{data_dir}; the runs start now and the verification runs here meanwhile")
     tasks = [t for name, runs in validation.items() for t in val.tasks_of(name, runs, profile.presets)]
-    outcomes, groups = run_tasks(tasks, out, workers, log=stamp, meanwhile=verification)
+    outcomes, groups = run_tasks(tasks, out, workers, log=stamp, meanwhile=verification, progress=progress)
     for name, runs in validation.items():
         groups.update(val.assemble_case(name, runs, profile.presets, profile.name, data_dir, out, outcomes))
     options = {key: _plain(value) for key, value in asdict(profile).items()}
