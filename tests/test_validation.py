@@ -12,7 +12,7 @@ from mpsval import cli
 from mpsval.cases.builtin import builtin_case, builtin_folder, builtin_names
 from mpsval.io.vv_archive import read_vv_archive, write_vv_archive
 from mpsval.vv import campaign, reference_data, validation
-from mpsval.vv.validation import hu_kashiwagi
+from mpsval.vv.validation import hu_kashiwagi, spec
 
 pytestmark = pytest.mark.validation
 
@@ -102,6 +102,12 @@ def test_each_case_runs_a_few_steps_into_its_groups(name, dx, tmp_path):
     assert int(ds.steps.item()) == 4 and ds.status.item() == "complete"
     assert (tmp_path / ds.task_archive.item()).is_file()
     assert (ds.rule.values != "").all()
+    # the acceptance band of each row is the interval its check tests
+    banded = np.isfinite(ds.reference.values) & np.array(
+        [validation.SPECS[name].rules[m].target is not None for m in ds.metric.values])[:, None, None]
+    assert np.isnan(ds.band_low.values[~banded]).all() and np.isnan(ds.band_high.values[~banded]).all()
+    inside = (ds.band_low.values <= ds.simulated.values) & (ds.simulated.values <= ds.band_high.values)
+    np.testing.assert_array_equal(inside[banded], ds.check.values[banded] == validation.MET)
     if name in ("dam-break-lobovsky", "surge-front"):
         # no data directory given: recorded as such, never a pass
         assert groups[f"experiment/{name}"].attrs["status"] == "no reference series"
@@ -135,6 +141,21 @@ def test_noise_wrappers_and_smoothing_follow_the_metrics_module():
     ts, smooth = validation.smoothed(t, 2.0 * t, 0.1)
     np.testing.assert_allclose(smooth, 2.0 * ts, atol=1e-12)  # a centred average keeps a linear signal
     assert validation.smoothed(t[:10], y[:10], 0.1)[0].size == 0
+
+
+def test_each_target_is_met_exactly_inside_its_band():
+    cases = {spec.within(0.006): (0.348, (0.342, 0.354)), spec.within_fraction(0.2): (-2.0, (-2.4, -1.6)),
+             spec.at_most(0.01): (5.0, (-math.inf, 0.01)), spec.at_least(0.9): (0.0, (0.9, math.inf)),
+             spec.AT_MOST_REFERENCE: (0.25, (-math.inf, 0.25)), spec.EQUAL: (2.0, (2.0, 2.0))}
+    for target, (reference, (low, high)) in cases.items():
+        rule = validation.Rule("1", "r", "src", target)
+        assert spec.band_of(rule, reference) == pytest.approx((low, high), rel=1e-12)
+        for edge in (low, high):
+            if math.isfinite(edge):
+                assert validation.check_of(rule, edge, reference) == validation.MET
+                assert validation.check_of(rule, edge + (1e-9 if edge == high else -1e-9), reference) == validation.MISSED
+    assert all(math.isnan(v) for v in spec.band_of(validation.Rule("1", "r", "src"), 1.0))  # no target
+    assert all(math.isnan(v) for v in spec.band_of(validation.Rule("1", "r", "src", spec.within(1.0)), math.nan))
 
 
 def test_checks_and_noise_ranks():

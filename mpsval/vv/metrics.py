@@ -11,6 +11,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import Delaunay, cKDTree
 
+#: the 10 ms window (s of simulated time) of the smoothed peaks and of the high-frequency RMS of the
+#: validation, and of the smoothed pressure histories of the V&V report
+SMOOTHING = 0.010
+
 
 def _window(t: np.ndarray, p: np.ndarray, window: tuple[float, float] | None):
     t = np.asarray(t, dtype=np.float64)
@@ -56,7 +60,7 @@ def _integral_to(t: np.ndarray, p: np.ndarray, big_f: np.ndarray, tau: np.ndarra
     return big_f[k] + p[k] * h + 0.5 * slope * h * h
 
 
-def moving_average(t, p, width: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+def moving_average(t, p, width: float = SMOOTHING) -> tuple[np.ndarray, np.ndarray]:
     """Centred moving average on a possibly non-uniform time axis:
 
         pbar(t_k) = (1/width) * integral_{t_k - width/2}^{t_k + width/2} p(s) ds
@@ -75,7 +79,16 @@ def moving_average(t, p, width: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     return tk, (upper - lower) / width
 
 
-def hf_rms(t, p, window: tuple[float, float] | None = None, width: float = 0.01) -> float:
+def smoothed(t, p, width: float = SMOOTHING) -> tuple[np.ndarray, np.ndarray]:
+    """(t_k, centred moving average) of :func:`moving_average`, at the samples whose whole window
+    lies inside the record; empty arrays for a record shorter than ``width`` (no error)."""
+    t = np.asarray(t, dtype=np.float64)
+    if t.size < 2 or t[-1] - t[0] < width:
+        return np.zeros(0), np.zeros(0)
+    return moving_average(t, p, width)
+
+
+def hf_rms(t, p, window: tuple[float, float] | None = None, width: float = SMOOTHING) -> float:
     """High-frequency RMS  sqrt( (1/T) integral_window (p - pbar)^2 dt ),  pbar the centred
     ``width`` (default 10 ms) moving average of :func:`moving_average`, computed on the whole
     record (so that the window's edges use data outside it), the time integral by the trapezoid
@@ -95,7 +108,7 @@ def hf_rms(t, p, window: tuple[float, float] | None = None, width: float = 0.01)
     return float(np.sqrt(np.sum(0.5 * (r2[1:] + r2[:-1]) * np.diff(tk)) / (tk[-1] - tk[0])))
 
 
-def smoothed_peak(t, p, window: tuple[float, float] | None = None, width: float = 0.01) -> float:
+def smoothed_peak(t, p, window: tuple[float, float] | None = None, width: float = SMOOTHING) -> float:
     """max over ``window`` of the centred ``width`` moving average (:func:`moving_average`)."""
     tk, pbar = moving_average(t, p, width)
     if window is not None:

@@ -22,6 +22,7 @@ series as one :class:`~.spec.CaseSpec`; :mod:`.spec` holds what they share, :mod
 on time series, and :mod:`.rows` the registry of the cases, their tasks and the archive groups.
 """
 
+from mpsval.vv.metrics import SMOOTHING, smoothed
 from mpsval.vv.validation.events import (
     duration_above_half,
     first_crossing,
@@ -30,7 +31,6 @@ from mpsval.vv.validation.events import (
     largest,
     peak,
     rms_difference,
-    smoothed,
     step_noise,
     window_mean,
 )
@@ -46,7 +46,7 @@ from mpsval.vv.validation.rows import (
     strict_failures,
     tasks_of,
 )
-from mpsval.vv.validation.spec import GRAVITY, MET, MISSED, NO_REFERENCE, REPORTED, SMOOTHING, Rule, check_of, within
+from mpsval.vv.validation.spec import GRAVITY, MET, MISSED, NO_REFERENCE, REPORTED, Rule, check_of, within
 
 __all__ = [
     "FT_C_S", "FT_DEPTH", "FT_GAUGES", "FT_H_F", "FT_P3", "FT_SWL", "GRAVITY", "LB_H", "LB_IMPACT", "LB_MEAN_WINDOW",

@@ -1,8 +1,8 @@
 """The metrics of the validation cases on time series: the pressure-quality metrics of
-:mod:`mpsval.vv.metrics` (moving average, step noise, high-frequency RMS) made safe for records
-too short for them (NaN, not an error), and the event metrics (first crossing, peak, duration,
-impulse, window mean, RMS difference) defined here. tests/test_validation.py checks them on
-synthetic series with known answers.
+:mod:`mpsval.vv.metrics` (step noise, high-frequency RMS) made safe for records too short for
+them (NaN, not an error; ``mpsval.vv.metrics.smoothed`` is the moving average made safe), and the
+event metrics (first crossing, peak, duration, impulse, window mean, RMS difference) defined here.
+tests/test_validation.py checks them on synthetic series with known answers.
 """
 
 from __future__ import annotations
@@ -21,15 +21,6 @@ def _safe(fn, *args, **kwargs) -> float:
         return float(fn(*args, **kwargs))
     except ValueError:
         return math.nan
-
-
-def smoothed(t, y, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """(t_k, centred moving average) of :func:`mpsval.vv.metrics.moving_average`, at the samples
-    whose whole window lies inside the record; empty arrays for a record shorter than ``width``."""
-    t = np.asarray(t, dtype=np.float64)
-    if t.size < 2 or t[-1] - t[0] < width:
-        return np.zeros(0), np.zeros(0)
-    return metrics.moving_average(t, y, width)
 
 
 def step_noise(t, y, span: tuple[float, float]) -> float:

@@ -13,9 +13,10 @@ import numpy as np
 from mpsval.cases import Case
 from mpsval.vv import metrics
 from mpsval.vv import reference_data as ref
+from mpsval.vv.metrics import SMOOTHING
 from mpsval.vv.tasks import RunRecord
 from mpsval.vv.validation.events import first_crossing, hf_rms, step_noise
-from mpsval.vv.validation.spec import GRAVITY, SMOOTHING, CaseSpec, History, Row, Rule, experiment_dataset, fluid_indices
+from mpsval.vv.validation.spec import GRAVITY, CaseSpec, History, Row, Rule, experiment_dataset, fluid_indices, within
 
 #: maximum wave height and speed of sound of the normalisation p* = p/(rho g H_F), t* = t C_s/H_F
 #: (the seed, Section 4.2; mpsval/vv/data/hattori_flip_through.csv)
@@ -62,7 +63,7 @@ def _rules() -> dict[str, Rule]:
         "H_F", f"(z of the gauge holding the largest raw p* over all gauges and steps - SWL) / H_F, SWL = "
         f"{FT_SWL} m (the still-water level, at P3); target |value| <= {FT_TARGET} (the maximum within H_F/2 of "
         "the still-water level, Cooker & Peregrine 1992 via the seed), gated for every preset", FT_SRC,
-        lambda s, r: abs(s - r) <= FT_TARGET)
+        within(FT_TARGET))
     rules["crest_elevation"] = Rule(
         "H_F", f"highest fluid particle top (z + l0/2) with x between {FT_STRIP[1] / FT_DEPTH:g} and "
         f"{FT_STRIP[0] / FT_DEPTH:g} still-water depths upstream of the wall, minus SWL, over H_F; maximum over the "

@@ -10,9 +10,10 @@ import math
 import numpy as np
 
 from mpsval.vv import reference_data as ref
+from mpsval.vv.metrics import SMOOTHING, smoothed
 from mpsval.vv.tasks import RunRecord
-from mpsval.vv.validation.events import duration_above_half, first_crossing, hf_rms, peak, smoothed, step_noise
-from mpsval.vv.validation.spec import GRAVITY, SMOOTHING, CaseSpec, History, Row, Rule, equal, experiment_dataset, within
+from mpsval.vv.validation.events import duration_above_half, first_crossing, hf_rms, peak, step_noise
+from mpsval.vv.validation.spec import EQUAL, GRAVITY, CaseSpec, History, Row, Rule, experiment_dataset, within
 
 HK_H = 0.12
 HK_ARRIVAL = 0.1          # p/(rho g H) above which gauge A is wet
@@ -49,9 +50,9 @@ HK_RULES = {
                    f"{HK_NOISE_WINDOW[0]}-{HK_NOISE_WINDOW[1]} s", "no reference series"),
     "hf_rms_rank": Rule("rank", "rank of hf_rms among mps, cmps, cmps-hs at the same resolution (1 = quietest); "
                         "target: the paper's order MPS > CMPS > CMPS-HS", "Gotoh & Khayyer 2008 Fig. 3",
-                        equal),
+                        EQUAL),
     "step_noise_rank": Rule("rank", "rank of step_noise among mps, cmps, cmps-hs (1 = quietest); target the paper's "
-                            "order", "Gotoh & Khayyer 2008 Fig. 3", equal),
+                            "order", "Gotoh & Khayyer 2008 Fig. 3", EQUAL),
 }
 
 

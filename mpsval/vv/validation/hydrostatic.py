@@ -10,9 +10,10 @@ import xarray as xr
 
 from mpsval.cases import Case
 from mpsval.vv import metrics
+from mpsval.vv.metrics import SMOOTHING
 from mpsval.vv.tasks import RunRecord
 from mpsval.vv.validation.events import hf_rms, step_noise, window
-from mpsval.vv.validation.spec import GRAVITY, SMOOTHING, CaseSpec, History, Row, Rule, at_most, fluid_indices, fluid_top
+from mpsval.vv.validation.spec import GRAVITY, CaseSpec, History, Row, Rule, at_most, fluid_indices, fluid_top, within
 
 
 def _rules() -> dict[str, Rule]:
@@ -20,7 +21,7 @@ def _rules() -> dict[str, Rule]:
     return {
         "field_error": Rule("p/(rho g H)", "RMS over fluid particles of (p - rho g (H - z))/(rho g H), averaged over "
                             "the steps of the second half of the run; target <= 0.01", src,
-                            lambda s, r: s <= 0.01),
+                            at_most(0.01)),
         "gauge_mean_error": Rule("p/(rho g H)", "mean bottom-gauge p/(rho g H) over the second half minus 1; reported",
                                  src),
         "gauge_step_noise": Rule("1", "std of step-to-step differences of the bottom gauge's p/(rho g H) over the second "
@@ -29,7 +30,7 @@ def _rules() -> dict[str, Rule]:
                              "second half; reported", src),
         "wall_particle_error": Rule("1", "mean pressure of the wall particle nearest the gauge over the second half "
                                     "over rho g (H - z_wall) minus 1; target within 2 %", src,
-                                    lambda s, r: abs(s) <= 0.02),
+                                    within(0.02)),
         "rms_velocity_end": Rule("sqrt(g H)", "RMS fluid speed at the last step over sqrt(g H); target <= 1e-3 "
                                  "(every preset)", src, at_most(1e-3)),
     }

@@ -11,6 +11,7 @@ import numpy as np
 
 from mpsval.cases import Case
 from mpsval.vv import reference_data as ref
+from mpsval.vv.metrics import SMOOTHING, smoothed
 from mpsval.vv.tasks import RunRecord
 from mpsval.vv.validation.events import (
     first_crossing,
@@ -18,13 +19,11 @@ from mpsval.vv.validation.events import (
     impulse,
     largest,
     rms_difference,
-    smoothed,
     step_noise,
     window_mean,
 )
 from mpsval.vv.validation.spec import (
     GRAVITY,
-    SMOOTHING,
     CaseSpec,
     History,
     Row,

@@ -27,6 +27,7 @@ from mpsval.vv.validation.spec import (
     REPORTED,
     CaseSpec,
     Row,
+    band_of,
     check_of,
     fluid_top,
     variable_name,
@@ -113,9 +114,12 @@ def assemble_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: 
                 k, m = metrics.index(metric), presets.index(preset)
                 simulated[k, m, r], reference[k, m, r], gated[k, m, r] = value, expected, 1
     check = np.full(shape, REPORTED, dtype=np.int8)
+    band_low, band_high = np.full(shape, np.nan), np.full(shape, np.nan)
     for k, metric in enumerate(metrics):
         for index in np.ndindex(shape[1:]):
-            check[(k, *index)] = check_of(spec.rules[metric], simulated[(k, *index)], reference[(k, *index)])
+            row = (k, *index)
+            check[row] = check_of(spec.rules[metric], simulated[row], reference[row])
+            band_low[row], band_high[row] = band_of(spec.rules[metric], reference[row])
     coords = {"metric": metrics, "preset": list(presets), "resolution": np.array(runs.resolutions, dtype=np.float64)}
     dims = ("metric", "preset", "resolution")
     history = spec.history
@@ -127,6 +131,10 @@ def assemble_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: 
         "check": (dims, check, {"flag_values": np.array([NO_REFERENCE, REPORTED, MISSED, MET], dtype=np.int8),
                                 "flag_meanings": CHECK_MEANINGS}),
         "gated": (dims, gated, {"long_name": "1: an acceptance target; mpsval vv --strict fails unless met"}),
+        "band_low": (dims, band_low, {"long_name": "lowest simulated value that meets the target (-inf: no lower "
+                                                   "bound; NaN: no target or no reference)"}),
+        "band_high": (dims, band_high, {"long_name": "highest simulated value that meets the target (inf: no upper "
+                                                     "bound; NaN: no target or no reference)"}),
         "rule": ("metric", [spec.rules[k].text for k in metrics]),
         "unit": ("metric", [spec.rules[k].unit for k in metrics]),
         "reference_source": ("metric", [spec.rules[k].source for k in metrics]),

@@ -23,21 +23,31 @@ GRAVITY = 9.81
 #: check flag values of a metric row
 NO_REFERENCE, REPORTED, MISSED, MET = -2, -1, 0, 1
 CHECK_MEANINGS = "no_reference_series reported missed met"
-#: the 10 ms window of the smoothed peak and of the high-frequency RMS (mpsval.vv.metrics.hf_rms)
-SMOOTHING = 0.010
 
 
 # --- metric rows ----------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
+class Target:
+    """An acceptance target as the closed interval ``band(r)`` of the simulated values that meet it,
+    r the reference: the check and the report's drawing of the band are the same interval."""
+
+    band: Callable[[float], tuple[float, float]]
+
+    def __call__(self, simulated: float, reference: float) -> bool:
+        low, high = self.band(reference)
+        return low <= simulated <= high
+
+
+@dataclass(frozen=True)
 class Rule:
     """A metric's definition: unit, rule text, where the reference comes from, and its target
-    (a test on the error, or None for a reported metric)."""
+    (None for a reported metric)."""
 
     unit: str
     text: str
     source: str
-    target: Callable[[float, float], bool] | None = None
+    target: Target | None = None
 
 
 @dataclass
@@ -56,20 +66,38 @@ def check_of(rule: Rule, simulated: float, reference: float) -> int:
     return MET if math.isfinite(simulated) and rule.target(simulated, reference) else MISSED
 
 
-def within(tolerance: float) -> Callable[[float, float], bool]:
-    return lambda s, r: abs(s - r) <= tolerance
+def band_of(rule: Rule, reference: float) -> tuple[float, float]:
+    """The acceptance band of a row: NaNs for a metric without a target or a row without a
+    reference, ±inf for a side without a bound."""
+    if rule.target is None or not math.isfinite(reference):
+        return math.nan, math.nan
+    return rule.target.band(reference)
 
 
-def within_fraction(fraction: float) -> Callable[[float, float], bool]:
-    return lambda s, r: abs(s - r) <= fraction * abs(r)
+def within(tolerance: float) -> Target:
+    """|simulated - reference| <= tolerance."""
+    return Target(lambda r: (r - tolerance, r + tolerance))
 
 
-def at_most(bound: float) -> Callable[[float, float], bool]:
-    return lambda s, r: s <= bound
+def within_fraction(fraction: float) -> Target:
+    """|simulated - reference| <= fraction |reference|."""
+    return Target(lambda r: (r - fraction * abs(r), r + fraction * abs(r)))
 
 
-def equal(s: float, r: float) -> bool:
-    return s == r
+def at_most(bound: float) -> Target:
+    """simulated <= bound, whatever the reference."""
+    return Target(lambda r: (-math.inf, bound))
+
+
+def at_least(bound: float) -> Target:
+    """simulated >= bound, whatever the reference."""
+    return Target(lambda r: (bound, math.inf))
+
+
+#: simulated <= reference
+AT_MOST_REFERENCE = Target(lambda r: (-math.inf, r))
+#: simulated == reference (a rank)
+EQUAL = Target(lambda r: (r, r))
 
 
 # --- the cases ------------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from mpsval.method.energy import kinetic_energy
 from mpsval.method.schedule import OutputSchedule
 from mpsval.vv import standing_wave as sw
 from mpsval.vv.tasks import RunRecord
-from mpsval.vv.validation.spec import CaseSpec, History, Row, Rule, at_most, fluid_indices
+from mpsval.vv.validation.spec import CaseSpec, History, Row, Rule, at_least, at_most, fluid_indices, within
 
 #: the acceptance targets of the project's clean-start work: "frequency within 2 %",
 #: "amplitude >= 0.9" (over four periods), "energy within 10 %" (at every output)
@@ -73,11 +73,11 @@ def _rules(wave: sw.StandingWave) -> dict[str, Rule]:
         "frequency_error": Rule("1", f"(omega - omega_linear)/omega_linear, omega from the {fit}; target within "
                                 f"{FREQUENCY_TOLERANCE:.0%} (the clean-start target 'frequency within 2 %'; linear "
                                 "theory is exact to 0.06 % here)", src,
-                                lambda s, r: abs(s - r) <= FREQUENCY_TOLERANCE),
+                                within(FREQUENCY_TOLERANCE)),
         "frequency": Rule("rad/s", "omega of the fit against omega_linear; reported", src),
         "amplitude_kept": Rule("1", f"exp(-delta x {kept}), delta from the same fit (extrapolated when the run is "
                                f"shorter); target >= {AMPLITUDE_KEPT_FLOOR:g} (the clean-start target "
-                               "'amplitude >= 0.9')", src, lambda s, r: s >= AMPLITUDE_KEPT_FLOOR),
+                               "'amplitude >= 0.9')", src, at_least(AMPLITUDE_KEPT_FLOOR)),
         "envelope_kept": Rule("1", "|A| at the last crest or trough of the run over A(0); reported", src),
         "energy_error_max": Rule("1", "max over the outputs of |(KE + PE - PE_flat)/E0 - 1|, E0 = PE(0) - PE_flat "
                                  "the initial wave energy of the particles, PE_flat that of the flat lattice of the "

@@ -13,7 +13,17 @@ from mpsval.cases import Case
 from mpsval.vv import reference_data as ref
 from mpsval.vv.tasks import RunRecord
 from mpsval.vv.validation.events import first_crossing
-from mpsval.vv.validation.spec import GRAVITY, CaseSpec, History, Row, Rule, experiment_dataset, fluid_indices, read_reference
+from mpsval.vv.validation.spec import (
+    AT_MOST_REFERENCE,
+    GRAVITY,
+    CaseSpec,
+    History,
+    Row,
+    Rule,
+    experiment_dataset,
+    fluid_indices,
+    read_reference,
+)
 
 SURGE_Z_MAX = 3.0
 
@@ -25,7 +35,7 @@ def _rules() -> dict[str, Rule]:
             "experiment + l0/L] (the front is resolved to one spacing)")
     return {
         "front_band_excess": Rule("x/L", band + "; target 0 (within the scatter of the experiments up to x/L = 3, "
-                                  "every preset)", src, lambda s, r: s <= r),
+                                  "every preset)", src, AT_MOST_REFERENCE),
         "front_excess_over_highest": Rule("x/L", "max over the same times of Z - highest experiment, no margin; "
                                           "reported", src),
         "front_T_at_3": Rule("t sqrt(2g/L)", "T at which the simulated front reaches Z = 3, against the mean T of "
