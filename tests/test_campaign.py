@@ -192,3 +192,19 @@ def test_the_report_of_a_case_without_gauges_shows_its_snapshots(vv_run):
     page = (vv_run / "report.md").read_text()
     assert "The case has no pressure gauge: no pressure history at dx = 0.0365 m." in page
     assert (vv_run / "plots" / "snapshots_surge-front_dx0.0365.png").stat().st_size > 0
+
+
+def test_the_report_draws_every_case_s_gated_metrics_against_dx_and_its_histories(vv_run):
+    from mpsval.io.vv_archive import read_vv_archive
+    page = (vv_run / "report.md").read_text()
+    validation = read_vv_archive(vv_run / campaign.ARCHIVE_NAME)["validation"]
+    assert set(validation.children) == {"hydrostatic", "surge-front"}
+    for case, node in validation.children.items():
+        ds = node.to_dataset()
+        banded = (ds.gated.values == 1) & np.isfinite(ds.reference.values)
+        assert banded.any() and not np.isnan(ds.band_high.values[banded]).any(), case
+        assert (vv_run / "plots" / f"metrics_{case}.png").stat().st_size > 10_000
+        assert f"](plots/metrics_{case}.png)" in page
+    for dx in (0.06, 0.04, 0.0266):  # the case with a gauge: a history at every resolution
+        assert (vv_run / "plots" / f"history_hydrostatic_dx{dx:g}.png").stat().st_size > 10_000
+        assert f"](plots/history_hydrostatic_dx{dx:g}.png)" in page

@@ -37,6 +37,20 @@ def test_moving_average_is_exact_for_a_linear_signal_on_a_random_axis():
     assert np.allclose(pbar, 3.0 * tk + 1.0, rtol=0.0, atol=1e-12)
 
 
+def test_the_smoothing_of_a_triangle_pulse_by_hand():
+    # the report's bold history curves: the 10 ms centred average of the piecewise-linear signal.
+    # A triangle of height 1 on [5, 15] ms, sampled every 5 ms: at 10 ms the window [5, 15] ms holds
+    # the whole triangle, area 5 ms, so 0.5; at 5 and 15 ms it holds half of it, area 2.5 ms, so 0.25;
+    # 0 and 20 ms have no whole window inside the record
+    t = np.array([0.0, 0.005, 0.010, 0.015, 0.020])
+    tk, pbar = m.smoothed(t, [0.0, 0.0, 1.0, 0.0, 0.0])
+    assert m.SMOOTHING == 0.010
+    np.testing.assert_allclose(tk, [0.005, 0.010, 0.015], rtol=0.0, atol=1e-15)
+    np.testing.assert_allclose(pbar, [0.25, 0.5, 0.25], rtol=0.0, atol=1e-12)
+    # a record shorter than the window, or of one sample, has no average (and no error)
+    assert m.smoothed(t[:2], [0.0, 1.0])[0].size == 0 and m.smoothed(t[:1], [1.0])[1].size == 0
+
+
 def test_hf_rms_removes_a_slow_sine_and_keeps_a_fast_one():
     t = np.arange(0.0, 1.0, 2e-5)
     slow = 0.7 + 0.3 * np.sin(2 * np.pi * 1.0 * t)

@@ -15,7 +15,9 @@ import xarray as xr
 from mpsval.io.vv_archive import read_vv_archive, write_vv_archive
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 from mpsval.vv import gci, report
+from mpsval.vv.metrics import SMOOTHING, smoothed
 from mpsval.vv.report_document import MATRIX_COLOURS
+from mpsval.vv.validation.spec import EQUAL, at_most, within
 
 PRESETS = ("mps", "cmps", "cmps-hs")
 #: the operators of the findings and the Laplacian: a few convergence plots keep the test quick
@@ -30,6 +32,8 @@ CASE_A = {
     "step_noise": (0, {"mps": (0.031, math.nan, -2), "cmps": (0.012, math.nan, -2)}),
     "hf_rms_rank": (1, {"mps": (2.0, 3.0, 0), "cmps": (1.0, 2.0, 0)}),
 }
+#: the targets of CASE_A's rows, whose bands the archive records
+CASE_A_TARGETS = {"impact_time": within(0.02), "hf_rms_rank": EQUAL}
 
 
 def energy_series(time: np.ndarray) -> dict:
@@ -73,8 +77,11 @@ def task_archive(path: Path, case: str, preset: str, dx: float, status: str = "c
     return path
 
 
-def validation_group(case: str, rows: dict, resolutions=(0.02,), status=None, tasks=None, **attrs) -> xr.Dataset:
-    """A /validation/<case> group as mpsval.vv.validation writes it, from ``rows``."""
+def validation_group(case: str, rows: dict, resolutions=(0.02,), status=None, tasks=None, targets=None,
+                     **attrs) -> xr.Dataset:
+    """A /validation/<case> group as mpsval.vv.validation writes it, from ``rows``; with the
+    acceptance bands of the metrics in ``targets`` (metric -> target), none without them (an
+    archive written before the bands were recorded)."""
     metrics = list(rows)
     shape = (len(metrics), len(PRESETS), len(resolutions))
     simulated, reference = np.full(shape, np.nan), np.full(shape, np.nan)
@@ -103,6 +110,14 @@ def validation_group(case: str, rows: dict, resolutions=(0.02,), status=None, ta
                "reference_status": "reference series present", **attrs})
     if tasks is not None:
         ds["task_archive"] = (("preset", "resolution"), np.array(tasks))
+    if targets is not None:
+        bands = np.full((2, *shape), np.nan)
+        for k, metric in enumerate(metrics):
+            for index in np.ndindex(shape[1:]):
+                if metric in targets and np.isfinite(reference[(k, *index)]):
+                    bands[(slice(None), k, *index)] = targets[metric].band(reference[(k, *index)])
+        ds["band_low"], ds["band_high"] = (("metric", "preset", "resolution"), bands[0]), \
+            (("metric", "preset", "resolution"), bands[1])
     return ds
 
 
@@ -132,7 +147,8 @@ def synthetic_vv_dir(out: Path, verification: Path, with_gci: bool = True) -> Pa
         "convergence": conv,
         "conservation": tree["conservation"].to_dataset(),
         "validation/case-a": validation_group(
-            "case-a", CASE_A, status=[["ok"], ["ok"], [FAILURE]], tasks=tasks, history_gauges="sensor1 sensor2",
+            "case-a", CASE_A, status=[["ok"], ["ok"], [FAILURE]], tasks=tasks, targets=CASE_A_TARGETS,
+            history_gauges="sensor1 sensor2",
             pressure_scale=RHO_G_H, pressure_label="p/(rho g H)", time_scale=2.0, time_label="t sqrt(g/H)",
             overlay_sensor1="exp1"),
         "experiment/case-a": experiment,
@@ -246,6 +262,84 @@ def test_every_section_is_written_with_its_figures(built):
         assert f"](plots/{name})" in text and f'src="plots/{name}"' in (built / "index.html").read_text()
     for equation in ("Eq. 14", "Eq. 18", "Eq. 25", "Eq. 26"):
         assert f"| {equation} |" in text
+
+
+def case_sections(text: str) -> dict[str, str]:
+    """The markdown of each case's section under "Validation against experiment"."""
+    validation = text.split("## Validation against experiment\n", 1)[1].split("\n## ", 1)[0]
+    return {part.split("\n", 1)[0]: part for part in ("\n" + validation).split("\n### ")[1:]}
+
+
+def test_each_case_with_gated_rows_draws_them_against_dx(built):
+    sections = case_sections((built / "report.md").read_text())
+    page = (built / "index.html").read_text()
+    for case in ("case-a", "case-b"):  # case-c has no gated row
+        assert "#### Gated metrics against dx\n" in sections[case], case
+        assert (built / "plots" / f"metrics_{case}.png").stat().st_size > 10_000
+        assert f"](plots/metrics_{case}.png)" in sections[case] and f'src="plots/metrics_{case}.png"' in page
+    assert "Gated metrics" not in sections["case-c"] and not (built / "plots" / "metrics_case-c.png").exists()
+    assert "acceptance band" in sections["case-a"] and "records no acceptance bands" not in sections["case-a"]
+    assert "This archive records no acceptance bands" in sections["case-b"]  # its group has none
+
+
+def _band_extents(ax) -> list[tuple[float, float, float]]:
+    """(x centre, lowest y, highest y) of every band drawn in ``ax``, in x order."""
+    found = []
+    for collection in ax.collections:
+        if collection.get_label() == "acceptance band":
+            xy = collection.get_paths()[0].vertices
+            found.append((float(np.sqrt(xy[:, 0].min() * xy[:, 0].max())), float(xy[:, 1].min()), float(xy[:, 1].max())))
+    return sorted(found)
+
+
+def test_a_gated_metric_against_dx_has_one_line_per_preset_and_the_band_of_each_gated_row():
+    # catches: a preset without its line, a band from another row or not drawn, an unbounded side not
+    # run to the panel's edge, a reference not drawn where the row is gated
+    rows = {"impact_time": CASE_A["impact_time"], "noise": (1, dict.fromkeys(PRESETS, (0.004, 0.0, 1)))}
+    ds = validation_group("case-a", rows, resolutions=(0.02, 0.01), targets={"impact_time": within(0.02),
+                                                                            "noise": at_most(0.01)})
+    ds["gated"].loc[{"metric": "noise", "preset": "cmps"}] = 0  # reported, not gated, for cmps
+    figure = report.plots.gated_metrics_figure(ds, "case-a")
+    impact, noise = figure.axes[:2]
+    for ax in (impact, noise):
+        assert [line.get_label() for line in ax.get_lines()] == list(PRESETS)
+    np.testing.assert_array_equal(impact.get_lines()[0].get_ydata(), [2.10, 2.10])
+    # impact_time: mps and cmps at each dx (cmps-hs has no value and no reference), all 2.12 +- 0.02
+    bands = _band_extents(impact)
+    assert len(bands) == 4
+    np.testing.assert_allclose([b[1:] for b in bands], [(2.10, 2.14)] * 4)
+    references = [c for c in impact.collections if c.get_label() == "reference"]
+    assert len(references) == 4 and all(c.get_segments()[0][0][1] == pytest.approx(2.12) for c in references)
+    # noise <= 0.01: from the panel's bottom, for the two gated presets at each dx
+    bands = _band_extents(noise)
+    assert len(bands) == 4
+    np.testing.assert_allclose([b[1:] for b in bands], [(noise.get_ylim()[0], 0.01)] * 4)
+    report.plots.plt.close(figure)
+
+
+def test_the_pressure_history_has_a_panel_per_preset_and_gauge_raw_faint_and_smoothed_bold(built):
+    tree = read_vv_archive(built / "vv.nc")
+    ds, experiment = tree["validation/case-a"].to_dataset(), tree["experiment/case-a"].to_dataset()
+    tasks = {preset: report.read_task(built, ds, preset, 0.02)[0] for preset in PRESETS}
+    style = report._history_style(ds, experiment, list(tasks.values()))
+    figure = report.plots.history_figure(tasks, style, "case-a")
+    axes = np.array(figure.axes).reshape(len(PRESETS), 2)
+    for m, preset in enumerate(PRESETS):
+        task = tasks[preset]
+        for g, gauge in enumerate(style.gauges):
+            ax = axes[m, g]
+            assert ax.get_title(loc="left") == f"{preset}, gauge {gauge}"
+            raw, bold = ax.get_lines()[:2]
+            p = task.pressure.sel(gauge=gauge).values / RHO_G_H
+            np.testing.assert_array_equal(raw.get_ydata(), p)
+            assert raw.get_alpha() == 0.3 and raw.get_linewidth() < bold.get_linewidth()
+            t_mean, p_mean = smoothed(task.time.values, p, SMOOTHING)
+            np.testing.assert_allclose(bold.get_xdata(), t_mean * 2.0)  # the case's time scale
+            np.testing.assert_allclose(bold.get_ydata(), p_mean)
+            experiment_lines = [line for line in ax.get_lines() if line.get_color() == "black"]
+            assert len(experiment_lines) == (2 if gauge == "sensor1" else 0)  # raw and averaged
+            assert ax.get_shared_x_axes().joined(ax, axes[0, 0]) and ax.get_shared_y_axes().joined(ax, axes[0, g])
+    report.plots.plt.close(figure)
 
 
 def test_the_energy_budget_of_the_runs_that_hold_one_is_drawn_and_the_others_said(built):

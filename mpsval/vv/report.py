@@ -10,9 +10,11 @@ long operator tables):
   section repeats its row of the matrix check by check, with the values;
 - provenance: version, commit, profile, options, machine, threads, and the wall time of every run;
 - the findings on the paper's printed formulas (Eqs. 14, 18, 25, 26) with the measured ratios;
-- validation, per case: runs, pressure histories with the experiment, snapshots coloured by
-  pressure, energy budgets, for a case whose samples hold a mode amplitude (the standing wave) that
-  amplitude and the energy against linear theory, the metric table with the rule of each check;
+- validation, per case: its gated metrics against dx with their references and acceptance bands
+  (``band_low``, ``band_high``), runs, pressure histories (one panel per preset, raw and
+  smoothed) with the experiment, snapshots coloured by pressure, energy budgets, for a case
+  whose samples hold a mode amplitude (the standing wave) that amplitude and the energy against
+  linear theory, the metric table with the rule of each check;
 - solution verification: the GCI tables of ``/solution_verification/<case>``;
 - pressure quality: step noise and high-frequency RMS of every preset;
 - operator verification: order checks, consistency ratios, convergence tables and plots;
@@ -352,11 +354,16 @@ def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: 
         if style.gauges:
             history = plots.plot_pressure_history(labelled, style, f"{case}, dx = {float(dx):g} m",
                                                   out / PLOT_DIR / f"history_{stem}.png")
-            overlaid = ", ".join(f"{g}: `{ds.attrs.get(f'overlay_{g}')}`" for g in style.overlays) or "none"
-            blocks += [Heading(4, f"Pressure histories, dx = {float(dx):g} m"),
-                       Figure(f"{PLOT_DIR}/{history.name}", f"{style.pressure_label} against {style.time_label} at "
-                              f"the gauges {', '.join(style.gauges)} for every preset; experiment overlaid "
-                              f"({overlaid})")]
+            overlaid = ", ".join(f"{g}: `{ds.attrs.get(f'overlay_{g}')}`" for g in style.overlays)
+            experiment_text = (f"black: the experiment ({overlaid}), raw faint and averaged bold alike" if overlaid
+                               else "no experiment series at these gauges")
+            blocks += _figure(f"Pressure histories, dx = {float(dx):g} m", history,
+                              f"{style.pressure_label} against {style.time_label} at the gauges "
+                              f"{', '.join(style.gauges)}: one row of panels per preset, one column per gauge, on "
+                              f"shared axes; faint: the raw pressure of every step; bold: its centred moving average "
+                              f"over {plots.SMOOTHING * 1000:g} ms of simulated time (the window of the validation's "
+                              f"smoothed peaks and high-frequency RMS); {experiment_text}. The pressure axis spans "
+                              "the averaged curves: raw excursions beyond it are cut")
         else:
             blocks.append(Text(f"The case has no pressure gauge: no pressure history at dx = {float(dx):g} m."))
         instants = [float(v) for v in str(ds.attrs.get("snapshot_instants", "")).split()]
@@ -382,6 +389,23 @@ def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: 
     if absent:
         blocks += [Text("Runs without a drawn record:"), Bullets(absent)]
     return blocks
+
+
+def _gated_metrics(case: str, ds: xr.Dataset, out: Path) -> list:
+    """Each metric of a case that is gated for some preset and resolution against dx, with the
+    reference and the acceptance band of its gated rows."""
+    gated = [str(m) for m, any_gated in zip(ds.metric.values, ds.gated.values.any(axis=(1, 2)), strict=True)
+             if any_gated]
+    if not gated:
+        return []
+    figure = plots.plot_gated_metrics(ds.sel(metric=gated), case, out / PLOT_DIR / f"metrics_{case}.png")
+    caption = ("each gated metric against dx: the simulated value of every preset (one line each, the presets side by "
+               "side at each dx), and at each gated row its reference (black) and its acceptance band (grey: the "
+               "values that meet the target; a side without a bound runs to the panel's edge); filled circle: met, "
+               "cross: missed, hollow circle: not gated for that preset; a failed run has no point")
+    if "band_low" not in ds:
+        caption += ". This archive records no acceptance bands (it was written before they were)"
+    return _figure("Gated metrics against dx", figure, caption)
 
 
 def _figure(heading: str, figure: Path, caption: str) -> list:
@@ -488,6 +512,7 @@ def _validation(tree: xr.DataTree, validation: dict[str, xr.Dataset], out: Path)
                  format_number(float(ds.wall_seconds.sel(preset=p, resolution=r)), ".1f"), _status_cell(_run_status(ds, p, r))]
                 for r in ds.resolution.values for p in ds.preset.values]
         blocks += _check_matrix(case, ds)
+        blocks += _gated_metrics(case, ds, out)
         blocks.append(Table(["preset", "dx (m)", "steps", "wall (s)", "status"], runs))
         blocks += _run_figures(case, ds, experiment, out)
         blocks += _metric_table(ds)

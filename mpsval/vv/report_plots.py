@@ -2,7 +2,8 @@
 
 - convergence: log-log L2 error against l0 with order-1 and order-2 slope guides;
 - conservation: the pairwise momentum sums of each method against the conserved bound;
-- pressure histories: every preset at the gauges a case names, the experiment overlaid;
+- pressure histories: one panel per preset and gauge, raw and smoothed, the experiment overlaid;
+- gated metrics against dx: every preset, with the reference and the acceptance band of each gated row;
 - snapshots: particles coloured by pressure at the snapshot instants of each run;
 - energy budgets: kinetic and potential energy, the solids' work and the balance of each run;
 - a mode's oscillation: the mode amplitude over its initial value against linear theory, and the
@@ -23,6 +24,7 @@ import numpy as np
 import xarray as xr
 
 from mpsval.kernels.constants import KIND_FLUID
+from mpsval.vv.metrics import SMOOTHING, smoothed
 
 DPI = 110
 
@@ -116,32 +118,149 @@ class HistoryStyle:
     overlays: Mapping[str, tuple[np.ndarray, np.ndarray]]
 
 
-def plot_pressure_history(runs: Mapping[str, xr.Dataset], style: HistoryStyle, title: str, path: Path) -> Path:
-    """One panel per gauge: the pressure of every run in ``runs`` (label -> task archive) and the
-    experiment, if any, as black dots."""
-    count = len(style.gauges)
-    columns = min(count, 2)
-    lines = -(-count // columns)
-    fig, axes = plt.subplots(lines, columns, figsize=(6.4 * columns, 3.3 * lines + 0.6), squeeze=False)
-    for ax, gauge in zip(axes.ravel(), style.gauges, strict=False):
-        for label, task in runs.items():
-            if gauge not in task.gauge.values:
-                continue
-            p = task.pressure.sel(gauge=gauge).values / style.pressure_scale
-            ax.plot(task.time.values * style.time_scale, p, linewidth=0.8, label=label)
+def _colours() -> list[str]:
+    return plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def _limits(values: np.ndarray, with_zero: bool) -> tuple[float, float] | None:
+    """Axis limits that span the finite ``values`` (and 0, ``with_zero``) with a margin; None when
+    none is finite."""
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return None
+    low, high = float(values.min()), float(values.max())
+    if with_zero:
+        low, high = min(low, 0.0), max(high, 0.0)
+    margin = 0.15 * ((high - low) or abs(high) or 1.0)
+    return low - margin, high + margin
+
+
+def history_figure(runs: Mapping[str, xr.Dataset], style: HistoryStyle, title: str):
+    """One row of panels per run in ``runs`` (label -> task archive), one column per gauge, on one
+    time axis, each gauge's panels on one pressure axis: the raw pressure faint and its centred
+    moving average over SMOOTHING of simulated time (:func:`mpsval.vv.metrics.smoothed`) bold,
+    and the experiment, where the gauge has one, the same way in black. The pressure axis spans
+    the smoothed curves (the raw one where no record is long enough to smooth): the raw
+    excursions beyond it are cut."""
+    rows, columns = len(runs), len(style.gauges)
+    panel = 6.4 if columns == 1 else 4.6 if columns == 2 else 3.4  # inches
+    fig, axes = plt.subplots(rows, columns, figsize=(panel * columns + 0.8, 1.8 * rows + 1.0), squeeze=False,
+                             sharex=True, sharey="col")
+    colours = _colours()
+    width = f"{SMOOTHING * 1000:g} ms average"
+    for c, gauge in enumerate(style.gauges):
+        smooth, raw = [], []
+        experiment = None
         if gauge in style.overlays:
             x, y = style.overlays[gauge]
-            ax.plot(x, y, "o", color="black", markersize=2.2, label="experiment")
-        ax.set_title(f"gauge {gauge}", fontsize=9)
-        ax.set_xlabel(style.time_label)
-        ax.set_ylabel(style.pressure_label)
-        ax.grid(True, linewidth=0.3)
-        ax.legend(fontsize=7)
-    for ax in axes.ravel()[count:]:
-        ax.set_visible(False)
+            experiment = (x, y, *smoothed(x, y, SMOOTHING * style.time_scale))
+            smooth.append(experiment[3])
+        for r, (label, task) in enumerate(runs.items()):
+            ax = axes[r][c]
+            colour = colours[r % len(colours)]
+            if gauge in task.gauge.values:
+                t = task.time.values
+                p = task.pressure.sel(gauge=gauge).values / style.pressure_scale
+                ts, ps = smoothed(t, p, SMOOTHING)
+                ax.plot(t * style.time_scale, p, color=colour, linewidth=0.6, alpha=0.3, label="raw")
+                ax.plot(ts * style.time_scale, ps, color=colour, linewidth=1.5, label=width)
+                smooth.append(ps)
+                raw.append(p)
+            else:
+                ax.text(0.5, 0.5, f"no gauge {gauge} in this run", transform=ax.transAxes, ha="center", fontsize=8)
+            if experiment is not None:
+                ax.plot(experiment[0], experiment[1], color="black", linewidth=0.6, alpha=0.3)
+                ax.plot(experiment[2], experiment[3], color="black", linewidth=1.1, label=f"experiment, {width}")
+            ax.set_title(f"{label}, gauge {gauge}", fontsize=8, loc="left")
+            ax.grid(True, linewidth=0.3)
+            ax.tick_params(labelsize=7)
+        spanned = np.concatenate(smooth) if smooth and np.isfinite(np.concatenate(smooth)).any() else \
+            np.concatenate(raw) if raw else np.zeros(0)
+        limits = _limits(spanned, with_zero=True)
+        if limits is not None:
+            axes[0][c].set_ylim(*limits)
+        axes[-1][c].set_xlabel(style.time_label, fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(style.pressure_label, fontsize=8)
+    axes[0][0].legend(fontsize=7, loc="upper right")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
+
+
+def plot_pressure_history(runs: Mapping[str, xr.Dataset], style: HistoryStyle, title: str, path: Path) -> Path:
+    """:func:`history_figure` written to ``path``."""
+    return _save(history_figure(runs, style, title), path)
+
+
+#: check flags of a validation row (mpsval.vv.validation.spec): met, missed
+_MET, _MISSED = 1, 0
+#: the width of a preset's slot around each dx on the log axis (a factor), so that the presets'
+#: values at one resolution stand side by side
+SLOT = 1.05
+
+
+def gated_metrics_figure(ds: xr.Dataset, title: str):
+    """One panel per metric of ``ds`` (a /validation/<case> group, or its selection of metrics):
+    each preset's simulated value against dx, one line per preset, each preset in its own slot
+    beside the dx; at each gated row its reference (black) and its acceptance band
+    (``band_low``-``band_high``, grey; a side without a bound runs to the panel's edge). Markers:
+    filled circle met, cross missed, hollow circle not gated for that preset."""
+    metrics = [str(m) for m in ds.metric.values]
+    presets = [str(p) for p in ds.preset.values]
+    dx = ds.resolution.values.astype(np.float64)
+    columns = min(len(metrics), 3)
+    lines = -(-len(metrics) // columns)
+    fig, axes = plt.subplots(lines, columns, figsize=(4.4 * columns, 3.1 * lines + 0.7), squeeze=False)
+    colours = _colours()
+    offsets = SLOT ** (np.arange(len(presets)) - (len(presets) - 1) / 2)
+    for ax, metric in zip(axes.ravel(), metrics, strict=False):
+        row = ds.sel(metric=metric)
+        gated = row.gated.values == 1
+        simulated, reference = row.simulated.values, np.where(gated, row.reference.values, np.nan)
+        if "band_low" in row:
+            low, high = (np.where(gated, row[name].values, np.nan) for name in ("band_low", "band_high"))
+        else:  # an archive written before the bands were recorded
+            low = high = np.full(simulated.shape, np.nan)
+        limits = _limits(np.concatenate([v.ravel() for v in (simulated, reference, low, high)]), with_zero=False) \
+            or (-1.0, 1.0)
+        for m, preset in enumerate(presets):
+            colour = colours[m % len(colours)]
+            x = dx * offsets[m]
+            left, right = x / SLOT ** 0.5, x * SLOT ** 0.5
+            ax.plot(x, simulated[m], color=colour, linewidth=1.0, label=preset)
+            check = row.check.values[m]
+            for shown, marker, face in ((gated & (check == _MET), "o", colour), (gated & (check == _MISSED), "X", colour),
+                                        (~gated, "o", "none")):
+                ax.scatter(x[shown[m]], simulated[m][shown[m]], marker=marker, s=28, facecolors=face,
+                           edgecolors=colour, zorder=3)
+            for r in np.flatnonzero(~np.isnan(low[m]) & ~np.isnan(high[m])):  # ±inf: no bound on a side
+                ax.fill_between([left[r], right[r]], max(low[m, r], limits[0]), min(high[m, r], limits[1]),
+                                color="0.82", linewidth=0, zorder=0, label="acceptance band")
+            for r in np.flatnonzero(np.isfinite(reference[m])):
+                ax.hlines(reference[m, r], left[r], right[r], color="black", linewidth=1.3, zorder=2, label="reference")
+        ax.set_ylim(*limits)
+        ax.set_xscale("log")
+        ax.set_xticks(dx, [f"{v:g}" for v in dx], fontsize=7)
+        ax.minorticks_off()
+        ax.set_xlim(dx.min() / SLOT ** len(presets), dx.max() * SLOT ** len(presets))
+        ax.tick_params(labelsize=7)
+        ax.set_title(f"{metric} [{row.unit.item()}]", fontsize=8)
+        ax.set_xlabel("dx (m)", fontsize=8)
+        ax.grid(True, linewidth=0.3)
+    for ax in axes.ravel()[len(metrics):]:
+        ax.set_visible(False)
+    handles = {label: handle for ax in axes.ravel() for handle, label in zip(*ax.get_legend_handles_labels(), strict=True)}
+    fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=min(len(handles), 8), fontsize=7,
+               frameon=False)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.06 if lines > 1 else 0.1, 1, 1))
+    return fig
+
+
+def plot_gated_metrics(ds: xr.Dataset, title: str, path: Path) -> Path:
+    """:func:`gated_metrics_figure` written to ``path``."""
+    return _save(gated_metrics_figure(ds, title), path)
 
 
 def plot_snapshots(runs: Mapping[str, xr.Dataset], pressure_scale: float, pressure_label: str, title: str,
