@@ -47,8 +47,9 @@ def test_the_smoothing_of_a_triangle_pulse_by_hand():
     assert m.SMOOTHING == 0.010
     np.testing.assert_allclose(tk, [0.005, 0.010, 0.015], rtol=0.0, atol=1e-15)
     np.testing.assert_allclose(pbar, [0.25, 0.5, 0.25], rtol=0.0, atol=1e-12)
-    # a record shorter than the window, or of one sample, has no average (and no error)
+    # a record shorter than the window, of one sample or of none has no average (and no error)
     assert m.smoothed(t[:2], [0.0, 1.0])[0].size == 0 and m.smoothed(t[:1], [1.0])[1].size == 0
+    assert m.smoothed([], [])[0].size == 0
 
 
 def test_hf_rms_removes_a_slow_sine_and_keeps_a_fast_one():

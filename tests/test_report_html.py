@@ -282,13 +282,13 @@ def test_each_case_with_gated_rows_draws_them_against_dx(built):
     assert "This archive records no acceptance bands" in sections["case-b"]  # its group has none
 
 
-def _band_extents(ax) -> list[tuple[float, float, float]]:
-    """(x centre, lowest y, highest y) of every band drawn in ``ax``, in x order."""
+def _band_extents(ax) -> list[tuple[float, float, float, float]]:
+    """(x centre, x right / x left, lowest y, highest y) of every band drawn in ``ax``, in x order."""
     found = []
     for collection in ax.collections:
         if collection.get_label() == "acceptance band":
-            xy = collection.get_paths()[0].vertices
-            found.append((float(np.sqrt(xy[:, 0].min() * xy[:, 0].max())), float(xy[:, 1].min()), float(xy[:, 1].max())))
+            x, y = collection.get_paths()[0].vertices.T
+            found.append((float(np.sqrt(x.min() * x.max())), float(x.max() / x.min()), float(y.min()), float(y.max())))
     return sorted(found)
 
 
@@ -307,21 +307,23 @@ def test_a_gated_metric_against_dx_has_one_line_per_preset_and_the_band_of_each_
     # impact_time: mps and cmps at each dx (cmps-hs has no value and no reference), all 2.12 +- 0.02
     bands = _band_extents(impact)
     assert len(bands) == 4
-    np.testing.assert_allclose([b[1:] for b in bands], [(2.10, 2.14)] * 4)
+    np.testing.assert_allclose([b[1:] for b in bands], [(report.plots.SLOT, 2.10, 2.14)] * 4)  # each in its slot
     references = [c for c in impact.collections if c.get_label() == "reference"]
     assert len(references) == 4 and all(c.get_segments()[0][0][1] == pytest.approx(2.12) for c in references)
     # noise <= 0.01: from the panel's bottom, for the two gated presets at each dx
     bands = _band_extents(noise)
     assert len(bands) == 4
-    np.testing.assert_allclose([b[1:] for b in bands], [(noise.get_ylim()[0], 0.01)] * 4)
+    np.testing.assert_allclose([b[2:] for b in bands], [(noise.get_ylim()[0], 0.01)] * 4)
     report.plots.plt.close(figure)
 
 
-def test_the_pressure_history_has_a_panel_per_preset_and_gauge_raw_faint_and_smoothed_bold(built):
-    tree = read_vv_archive(built / "vv.nc")
-    ds, experiment = tree["validation/case-a"].to_dataset(), tree["experiment/case-a"].to_dataset()
-    tasks = {preset: report.read_task(built, ds, preset, 0.02)[0] for preset in PRESETS}
-    style = report._history_style(ds, experiment, list(tasks.values()))
+def test_the_pressure_history_has_a_panel_per_preset_and_gauge_raw_faint_and_smoothed_bold(tmp_path):
+    tasks = {preset: xr.load_dataset(task_archive(tmp_path / f"{preset}.nc", "case-a", preset, 0.02))
+             for preset in PRESETS}
+    plotted = np.linspace(0.0, 2.0, 401)  # in the plotted units, t x 2
+    overlay = (plotted, plotted**2)
+    style = report.plots.HistoryStyle(["sensor1", "sensor2"], RHO_G_H, "p/(rho g H)", 2.0, "t sqrt(g/H)",
+                                      {"sensor1": overlay})
     figure = report.plots.history_figure(tasks, style, "case-a")
     axes = np.array(figure.axes).reshape(len(PRESETS), 2)
     for m, preset in enumerate(PRESETS):
@@ -338,6 +340,8 @@ def test_the_pressure_history_has_a_panel_per_preset_and_gauge_raw_faint_and_smo
             np.testing.assert_allclose(bold.get_ydata(), p_mean)
             experiment_lines = [line for line in ax.get_lines() if line.get_color() == "black"]
             assert len(experiment_lines) == (2 if gauge == "sensor1" else 0)  # raw and averaged
+            if experiment_lines:  # averaged over the same 10 ms of simulated time: 20 ms of the plotted t
+                np.testing.assert_allclose(experiment_lines[1].get_ydata(), smoothed(*overlay, SMOOTHING * 2.0)[1])
             assert ax.get_shared_x_axes().joined(ax, axes[0, 0]) and ax.get_shared_y_axes().joined(ax, axes[0, g])
     report.plots.plt.close(figure)
 

@@ -81,9 +81,10 @@ def moving_average(t, p, width: float = SMOOTHING) -> tuple[np.ndarray, np.ndarr
 
 def smoothed(t, p, width: float = SMOOTHING) -> tuple[np.ndarray, np.ndarray]:
     """(t_k, centred moving average) of :func:`moving_average`, at the samples whose whole window
-    lies inside the record; empty arrays for a record shorter than ``width`` (no error)."""
+    lies inside the record; empty arrays for a record shorter than ``width`` or with fewer than
+    two samples (no error)."""
     t = np.asarray(t, dtype=np.float64)
-    if t.size < 2 or t[-1] - t[0] < width:
+    if t.size < 2:
         return np.zeros(0), np.zeros(0)
     return moving_average(t, p, width)
 

@@ -251,10 +251,11 @@ def gated_metrics_figure(ds: xr.Dataset, title: str):
     for ax in axes.ravel()[len(metrics):]:
         ax.set_visible(False)
     handles = {label: handle for ax in axes.ravel() for handle, label in zip(*ax.get_legend_handles_labels(), strict=True)}
-    fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=min(len(handles), 8), fontsize=7,
+    labels = presets + [label for label in handles if label not in presets]  # the presets first
+    fig.legend([handles[label] for label in labels], labels, loc="lower center", ncol=min(len(labels), 8), fontsize=7,
                frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.06 if lines > 1 else 0.1, 1, 1))
+    fig.tight_layout(rect=(0, 0.5 / (3.1 * lines + 0.7), 1, 1))
     return fig
 
 
