@@ -402,7 +402,8 @@ def _gated_metrics(case: str, ds: xr.Dataset, out: Path) -> list:
     caption = ("each gated metric against dx: the simulated value of every preset (one line each, the presets side by "
                "side at each dx), and at each gated row its reference (black) and its acceptance band (grey: the "
                "values that meet the target; a side without a bound runs to the panel's edge); filled circle: met, "
-               "cross: missed, hollow circle: not gated for that preset; a failed run has no point")
+               "cross: missed, hollow circle: not gated for that preset; a row without a value (a failed run, a "
+               "record too short for the metric) has no point")
     if "band_low" not in ds:
         caption += ". This archive records no acceptance bands (it was written before they were)"
     return _figure("Gated metrics against dx", figure, caption)

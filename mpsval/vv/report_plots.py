@@ -211,7 +211,10 @@ def gated_metrics_figure(ds: xr.Dataset, title: str):
     dx = ds.resolution.values.astype(np.float64)
     columns = min(len(metrics), 3)
     lines = -(-len(metrics) // columns)
-    fig, axes = plt.subplots(lines, columns, figsize=(4.4 * columns, 3.1 * lines + 0.7), squeeze=False)
+    legend_columns = min(len(presets) + 2, 3 * columns)  # the presets, the reference and the band
+    legend_height = 0.25 + 0.2 * -(-(len(presets) + 2) // legend_columns)  # inches
+    height = 3.1 * lines + 0.4 + legend_height
+    fig, axes = plt.subplots(lines, columns, figsize=(4.4 * columns, height), squeeze=False)
     colours = _colours()
     offsets = SLOT ** (np.arange(len(presets)) - (len(presets) - 1) / 2)
     for ax, metric in zip(axes.ravel(), metrics, strict=False):
@@ -252,10 +255,10 @@ def gated_metrics_figure(ds: xr.Dataset, title: str):
         ax.set_visible(False)
     handles = {label: handle for ax in axes.ravel() for handle, label in zip(*ax.get_legend_handles_labels(), strict=True)}
     labels = presets + [label for label in handles if label not in presets]  # the presets first
-    fig.legend([handles[label] for label in labels], labels, loc="lower center", ncol=min(len(labels), 8), fontsize=7,
+    fig.legend([handles[label] for label in labels], labels, loc="lower center", ncol=legend_columns, fontsize=7,
                frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.5 / (3.1 * lines + 0.7), 1, 1))
+    fig.tight_layout(rect=(0, legend_height / height, 1, 1))
     return fig
 
 
