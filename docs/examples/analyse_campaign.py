@@ -75,13 +75,18 @@ def plot_gauge(probes: xr.Dataset, gauge: int, validation: xr.Dataset, experimen
         said = f"no experiment series (reference: {experiment.attrs.get('status', 'none')})"
     ax.set_xlabel(validation.attrs["time_label"])
     ax.set_ylabel(validation.attrs["pressure_label"])
-    ax.set_title(f"{title}: gauge {name}", fontsize=10)
+    save(fig, ax, f"{title}: gauge {name}", path)
+    return f"gauge {name}: {t.size} records, {said} -> {path}"
+
+
+def save(fig, ax, title: str, path: Path) -> None:
+    """The figure with its title, grid and legend, written to ``path`` and closed."""
+    ax.set_title(title, fontsize=10)
     ax.grid(True, linewidth=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return f"gauge {name}: {t.size} records, {said} -> {path}"
 
 
 def plot_wall_profile(particles: xr.Dataset, probes: xr.Dataset, gauge: int, time: float, scale: float,
@@ -104,12 +109,7 @@ def plot_wall_profile(particles: xr.Dataset, probes: xr.Dataset, gauge: int, tim
     ax.set_xlabel(f"{axis} along the wall (m)")
     ax.set_ylabel(label)
     instant = float(snapshot.time)
-    ax.set_title(f"{title}: wall pressure at t = {instant:.4g} s", fontsize=10)
-    ax.grid(True, linewidth=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, ax, f"{title}: wall pressure at t = {instant:.4g} s", path)
     fixed = "x" if axis == "z" else "z"
     return (f"wall profile at t = {instant:.4g} s: {int(line.sum())} wall particles along {axis} at {fixed} = "
             f"{(x if axis == 'z' else z)[nearest]:.4g} m -> {path}")
