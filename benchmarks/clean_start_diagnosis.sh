@@ -44,6 +44,7 @@ wave_rows() {  # the wave's one-factor rows (four periods at 50 particles per de
     run wave $NEW $PRESSURE --set gradient=difference --set density_error_weight=0
     run wave $NEW $PRESSURE --set gradient=standard --set density_error_weight=0
     run wave $NEW $PRESSURE --set gradient=difference --set gradient_correction=gc --set density_error_weight=0 --set collision=true
+    run wave $NEW $PRESSURE --set gradient=difference --set gradient_correction=gc --set density_error_weight=0 --set collision=true --set shifting=none
 }
 
 tank_rows() {
@@ -66,6 +67,7 @@ tank_rows() {
     run tank $NEW $PRESSURE --set gradient=difference --set density_error_weight=0 --set compressibility_form=absolute
     run tank $NEW $PRESSURE --set gradient=difference --set density_error_weight=0 --set surface_pressure=zero
     run tank $NEW $PRESSURE --set gradient=difference --set gradient_correction=gc --set density_error_weight=0 --set collision=true
+    run tank $NEW $PRESSURE --set gradient=difference --set gradient_correction=gc --set density_error_weight=0 --set collision=true --set shifting=none
 }
 
 drop_rows() {  # the options that act without gravity, on the new preset
@@ -73,6 +75,7 @@ drop_rows() {  # the options that act without gravity, on the new preset
     run drop $NEW --set compressibility_form=rate
     run drop $NEW --set density_error_weight=0
     run drop $NEW --set density_error_weight=0 --set compressibility_form=rate
+    run drop $NEW $PRESSURE --set gradient=difference --set gradient_correction=gc --set density_error_weight=0 --set collision=true --set shifting=none
     run drop $NEW --set gradient=difference
     run drop $NEW --set free_surface_stabilisation=none
     run drop $NEW $PRESSURE --set gradient=difference --set density_error_weight=0
