@@ -33,7 +33,7 @@ start_rows() {  # what balances gravity in the first steps from rest, one factor
     run start cmps-hs --set surface_pressure=half-spacing
     run start cmps-hs --set compressibility_form=rate
     run start mps --set density_relaxation=1
-    run start $NEW --set compressibility=0.45e-9
+    run start $NEW --set compressibility_mach=0
     run start $NEW --set compressibility_form=rate
     run start $NEW $PRESSURE --set gradient=difference --set density_error_weight=0
 }
@@ -54,7 +54,7 @@ tank_rows() {
     run tank cmps-hs --set wall_pressure=neumann
     run tank cmps-hs --set surface_pressure=half-spacing
     run tank cmps-hs --set density_error_weight=0
-    run tank $NEW --set compressibility=0.45e-9
+    run tank $NEW --set compressibility_mach=0
     run tank $NEW --set shifting=none
     # gravity in the pressure: the gradient forms, the density-error weight, the compressibility's
     # form, the surface pressure, the collision model

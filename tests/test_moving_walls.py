@@ -331,6 +331,11 @@ def test_neumann_kernels_with_a_gravity_per_particle_match_their_twins(cloud, na
 #: 0.1 s); the far end x = 0.1 is a free surface. Incompressible, the column moves with the
 #: piston while it accelerates; when the piston slows it cannot pull (p >= 0) and the fluid coasts.
 STROKE, DURATION, PEAK_SPEED, L0 = 0.02, 0.2, 0.2, 0.005
+#: a preset with a Mach number (the new preset, 0.077) has c = U/Ma = 2.6 m/s against the piston's
+#: peak speed, and the 0.1 m column is then not incompressible over the stroke (P off M U by 56 % of
+#: M U_max, measured at dt = 1 ms); the incompressible limit checked here runs at its former 1e-6
+#: 1/Pa (c = 32 m/s)
+DIMENSIONAL_COMPRESSIBILITY = {"compressibility_mach": 0.0, "compressibility": 1e-6}
 CHANNEL = {"name": "piston-channel", "dx": L0, "t_end": DURATION, "gravity": False, "nu": 0.0,
            "domain": [-0.1, -0.1, 0.4, 0.2],
            "fluid": [{"type": "rectangle", "x0": 0.0, "z0": 0.0, "x1": 0.1, "z1": 0.1}],
@@ -348,7 +353,10 @@ def push(method):
     -(m/rho) (D/n0) (p_i + p_j) w_ij r_ij/r_ij^2 on fluid i from solid j) and from the collision
     model (the fluid's velocity change in it: its fluid pairs cancel)."""
     case = parse_case(CHANNEL)
-    sim = Simulation(case, method_options(method), case.dx)
+    options = method_options(method)
+    if options.compressibility_mach > 0.0:
+        options = method_options(options, DIMENSIONAL_COMPRESSIBILITY)
+    sim = Simulation(case, options, case.dx)
     part, nf = sim.particles, sim.n_fluid
     assert sim.options.gradient == "cmps-corrected"
     mass = case.rho * L0**2
@@ -487,3 +495,20 @@ def test_resume_of_a_moving_wall_run_is_bitwise_the_same_run(tmp_path, monkeypat
     np.testing.assert_allclose(x[:, paddle], x[0, paddle] + displacement[:, None], atol=1e-7)  # float32 archive
     for ds in (*runs[0], *runs[1]):
         ds.close()
+
+
+@pytest.mark.parametrize("motion", [Sinusoidal((0.01, 0.002), 0.5, 0.3), Piston(0.12, 0.4, (3.0, 4.0), 0.1),
+                                    Table((0.0, 0.1, 0.3, 0.35), ((0.0, 0.0), (0.02, 0.01), (-0.01, 0.0), (0.0, 0.0)))])
+def test_peak_speed_is_the_largest_wall_speed(motion):
+    # catches: a peak speed off by the 2 pi of the sinusoid or the 2 of the piston's s', the
+    # direction's length counted, or the table's derivative order wrong; measured against |d'| at
+    # 20,001 times over the motion (a sinusoid's peak within 1e-6 of it, the table's within 1e-4)
+    times = np.linspace(0.0, 0.6, 20_001)
+    sampled = max(math.hypot(*motion.kinematics(t)[1]) for t in times)
+    assert motion.peak_speed == pytest.approx(sampled, rel=1e-4)
+
+
+def test_a_wall_driven_case_without_gravity_takes_the_wall_peak_speed_as_its_velocity_scale():
+    # the piston channel starts at rest without gravity: its velocity scale is the piston's, 2 S/t_d
+    case = parse_case(CHANNEL)
+    assert Simulation(case, method_options("cmps-hs"), case.dx).velocity_scale == 2.0 * STROKE / DURATION

@@ -60,10 +60,10 @@ def test_every_hs_source_has_a_sign():
 
 def test_new_preset_options_and_ranges():
     options = method_options("cmps-hs-hl-wc-asym-vp-shift")
-    assert options.compressibility == 1e-6 and not options.collision and options.density_error_weight == 0.1
+    assert options.compressibility_mach == 0.07672 and not options.collision and options.density_error_weight == 0.1
     assert (options.free_surface, options.shifting) == ("number-density-and-asymmetry", "lind")
     assert (options.laplacian, options.free_surface_stabilisation) == ("hl-normalised", "virtual-particles")
-    assert method_options("cmps-hs", {"compressibility": 1e-6, "free_surface": "number-density-and-asymmetry",
+    assert method_options("cmps-hs", {"compressibility_mach": 0.07672, "free_surface": "number-density-and-asymmetry",
                                       "shifting": "lind", "laplacian": "hl-normalised", "density_error_weight": 0.1,
                                       "free_surface_stabilisation": "virtual-particles",
                                       "collision": False}).preset_name() == "cmps-hs-hl-wc-asym-vp-shift"

@@ -55,6 +55,12 @@ class Sinusoidal:
                    r[2] * shape[0] + 2.0 * r[1] * shape[1] + r[0] * shape[2])
         return tuple(f * amplitude for f in factors)
 
+    @property
+    def peak_speed(self) -> float:
+        """|A| 2 pi/period, the largest |d'| once the ramp is over (within the ramp r d' is smaller
+        and r' f adds at most pi |A|/ramp)."""
+        return math.hypot(*self.amplitude) * 2.0 * math.pi / self.period
+
 
 @dataclass(frozen=True)
 class Piston:
@@ -81,6 +87,11 @@ class Piston:
                  2.0 * math.pi * math.sin(a) / self.duration**2)
         return tuple(self.stroke * value * unit for value in s)
 
+    @property
+    def peak_speed(self) -> float:
+        """2 |stroke|/duration: s' = 1 - cos 2 pi x is largest, 2, at mid-stroke."""
+        return 2.0 * abs(self.stroke) / self.duration
+
 
 @dataclass(frozen=True)
 class Table:
@@ -101,6 +112,16 @@ class Table:
         if t >= self.time[-1]:
             return np.array(self.displacement[-1]), np.zeros(2), np.zeros(2)
         return tuple(np.asarray(self._spline(t, nu), dtype=np.float64) for nu in (0, 1, 2))
+
+    #: the points per interval of the table at which peak_speed samples the spline's d'
+    PEAK_SAMPLES: ClassVar[int] = 64
+
+    @property
+    def peak_speed(self) -> float:
+        """The largest |d'| of the spline at PEAK_SAMPLES points per interval (each component of d'
+        is a quadratic there): a velocity scale, which may fall short of the peak between samples."""
+        t = np.linspace(self.time[0], self.time[-1], self.PEAK_SAMPLES * (len(self.time) - 1) + 1)
+        return float(np.sqrt((self._spline(t, 1) ** 2).sum(axis=1)).max())
 
 
 Motion = Sinusoidal | Piston | Table

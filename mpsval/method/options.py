@@ -43,10 +43,11 @@ PRESETS: dict[str, dict[str, object]] = {
                 "density_error_weight": 0.2},
     # cmps-hs with the lattice-normalised higher-order Laplacian (hl), weak compressibility (wc), the
     # particle-distribution free surface (asym), virtual surface particles (vp), Lind shifting
-    # (shift), and no collision model
+    # (shift), and no collision model; Ma = 0.07672 is the 1e-6 1/Pa it had in 1/Pa on the Lobovsky
+    # dam break (docs/methods.md, compressibility_mach)
     "cmps-hs-hl-wc-asym-vp-shift": {
         "gradient": "cmps-corrected", "viscosity": "laplacian", "ppe_source": "hs-normalised",
-        "laplacian": "hl-normalised", "density_error_weight": 0.1, "compressibility": 1.0e-6,
+        "laplacian": "hl-normalised", "density_error_weight": 0.1, "compressibility_mach": 0.07672,
         "free_surface": "number-density-and-asymmetry", "free_surface_stabilisation": "virtual-particles",
         "shifting": "lind", "collision": False},
 }

@@ -103,6 +103,11 @@ class PressureSystem:
     compressibility_shift: float
 
 
+def fastest(vel: np.ndarray) -> float:
+    """The largest particle speed |u| (0 for no particles)."""
+    return float(np.sqrt((vel**2).sum(axis=1)).max(initial=0.0))
+
+
 class Simulation:
     """A running simulation: the particle state, the clock and one step()."""
 
@@ -128,21 +133,25 @@ class Simulation:
         #: without an acceleration limit)
         self.max_acceleration = 0.0
         self.lattice = ReferenceLattice.build(self.dim, self.dx, options.re_n_over_l0, options.re_lap_over_l0)
-        self.stages = Stages.build(options, self.lattice, Fluid(case.rho, case.nu))
-        self.pressure_solve = PressureSolve(options, self.n_pressure)
         self.gravity = np.array(case.gravity[: self.dim], dtype=np.float64)
         self.walls = MovingWalls(moving_walls(case), self.particles.moving_block, self.particles.pos)
         self.walls.place(self.particles.pos, self.particles.vel, self.time)
-        self.cache = NeighbourCache(max(self.lattice.re_n, self.lattice.re_lap), self.lattice.re_n,
-                                    options.neighbour_skin_over_l0 * dx, self.n_pressure)
-        self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
-        self.number_density = np.zeros(self.particles.n)
-        self.free_surface = np.zeros(self.particles.n, dtype=bool)
         # sqrt(2 |g| H) over the initial fluid height H: the speed a flow released from rest
         # reaches; using it from the first step keeps dt from starting too long (measured: the
         # cmps-hs dam break at dx = 5 mm threw particles out within 0.04 s at dt = 1e-3 s)
         fluid_height = np.ptp(self.particles.pos[: self.n_fluid, -1]) + dx
         self.free_fall_speed = float(np.sqrt(2.0 * np.linalg.norm(self.gravity) * fluid_height))
+        #: U, the case's velocity scale: the free-fall speed, or where faster the fastest particle at
+        #: t = 0 (the initial velocity) or the peak speed of a moving wall, as in a case without gravity
+        self.velocity_scale = max(self.free_fall_speed, fastest(self.particles.vel),
+                                  *(motion.peak_speed for motion in self.walls.motions))
+        self.stages = Stages.build(options, self.lattice, Fluid(case.rho, case.nu, self.velocity_scale))
+        self.pressure_solve = PressureSolve(options, self.n_pressure)
+        self.cache = NeighbourCache(max(self.lattice.re_n, self.lattice.re_lap), self.lattice.re_n,
+                                    options.neighbour_skin_over_l0 * dx, self.n_pressure)
+        self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
+        self.number_density = np.zeros(self.particles.n)
+        self.free_surface = np.zeros(self.particles.n, dtype=bool)
         self.energy = EnergyBudget.start(self.particles.pos[: self.n_fluid], self.gravity, case.rho, dx)
 
     @property
@@ -157,8 +166,7 @@ class Simulation:
     # --- time step -------------------------------------------------------------------------
     def time_step_limits(self) -> dict[str, float]:
         """Each limit on dt by name (:class:`mpsval.method.stages.time_step.TimeStep`)."""
-        fastest = np.sqrt((self.particles.vel**2).sum(axis=1)).max(initial=0.0)
-        return self.stages.time_step.limits(fastest, self.free_fall_speed, self.step_index == 0, self.clock_origin[2],
+        return self.stages.time_step.limits(fastest(self.particles.vel), self.free_fall_speed, self.step_index == 0, self.clock_origin[2],
                                             self.max_acceleration)
 
     def time_step(self) -> float:

@@ -23,10 +23,13 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Fluid:
-    """The fluid's constants that the stages use: density rho (kg/m^3), kinematic viscosity nu (m^2/s)."""
+    """The fluid's constants that the stages use: density rho (kg/m^3), kinematic viscosity nu (m^2/s),
+    and the case's velocity scale U (m/s, :attr:`mpsval.method.step.Simulation.velocity_scale`) that
+    the settings given as numbers against it (compressibility_mach) are scaled by."""
 
     rho: float
     nu: float
+    velocity_scale: float = 0.0
 
 
 class Stage:

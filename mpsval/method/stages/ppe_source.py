@@ -2,7 +2,10 @@
 Eqs. 24-26, the error-compensating source added to the latter, and the weak compressibility.
 
 With compressibility alpha the PPE becomes lap p - rho alpha/dt^2 p = source (n/n0 - 1 = alpha p),
-which also keeps a fully confined fluid solvable.
+which also keeps a fully confined fluid solvable. alpha is given either in 1/Pa (compressibility) or
+as a Mach number Ma against the case's velocity scale U (compressibility_mach): alpha = 1/(rho c^2)
+with the sound speed c = U/Ma, so that a case scaled in length (Froude scaling) keeps its Mach number
+and its dimensionless answer.
 """
 
 from __future__ import annotations
@@ -13,6 +16,13 @@ from mpsval.kernels import compiled as fk
 from mpsval.method.settings import OptionError, Setting
 from mpsval.method.stages.base import Concern
 
+#: the isothermal compressibility of water near 20 C, 1/Pa (bulk modulus 2.2 GPa): a physical
+#: constant, which keeps its unit
+WATER_COMPRESSIBILITY = 0.45e-9
+#: the largest compressibility_mach: the density varies by about Ma^2/2 (isentropic), 4.5 % at 0.3,
+#: the usual limit of flow treated as incompressible
+MAX_MACH = 0.3
+
 
 class PPESource(Concern):
     """The PPE source."""
@@ -20,9 +30,14 @@ class PPESource(Concern):
     option = "ppe_source"
     default = "density"
     doc = "the PPE source: Eq. 10 or a form of the higher-order source of Eq. 26"
-    settings = (Setting("compressibility", 0.45e-9,
+    settings = (Setting("compressibility", WATER_COMPRESSIBILITY,
                         "alpha in lap p - rho alpha/dt^2 p = source, 1/Pa (water: 0.45e-9); up to 1e-5, a sound speed "
-                        "of 10 m/s", 0.0, 1e-5),
+                        "of 10 m/s; used while compressibility_mach is 0", 0.0, 1e-5),
+                Setting("compressibility_mach", 0.0,
+                        "Ma = U/c of the weak compressibility, alpha = Ma^2/(rho U^2) with U the case's velocity "
+                        "scale (free-fall speed sqrt(2 |g| H), the fastest initial particle or a wall's peak speed); replaces "
+                        "compressibility, 0 is off; up to 0.3, where the density varies by Ma^2/2 = 4.5 %",
+                        0.0, MAX_MACH),
                 Setting("compressibility_form", "absolute",
                         "what alpha relates the density to: the pressure (absolute: n/n0 - 1 = alpha p) or its change over "
                         "the step (rate: alpha (p - p_k), the first step incompressible: no pressure history)",
@@ -31,6 +46,30 @@ class PPESource(Concern):
     #: the weight of the Eq. 10 density-error term in the source, which the virtual surface
     #: particles complete (SurfaceStabilisation.add_virtual_source)
     density_error_weight: float
+
+    def __init__(self, options, lattice, fluid):
+        super().__init__(options, lattice, fluid)
+        self.compressibility = self.alpha(options, fluid)
+
+    @staticmethod
+    def alpha(options, fluid) -> float:
+        """alpha in 1/Pa: Ma^2/(rho U^2) with compressibility_mach, else the compressibility option."""
+        mach = options.compressibility_mach
+        if mach == 0.0:
+            return options.compressibility
+        if fluid.velocity_scale <= 0.0:
+            raise OptionError(f"compressibility_mach = {mach} needs the case's velocity scale, and this case has "
+                              "none (no gravity, the fluid at rest at t = 0 and no moving wall); set compressibility in "
+                              "1/Pa instead (with compressibility_mach = 0)")
+        return mach**2 / (fluid.rho * fluid.velocity_scale**2)
+
+    @classmethod
+    def validate(cls, options):
+        if options.compressibility_mach != 0.0 and options.compressibility != WATER_COMPRESSIBILITY:
+            raise OptionError(f"compressibility = {options.compressibility} and compressibility_mach = "
+                              f"{options.compressibility_mach} both set the weak compressibility; set one: "
+                              f"compressibility_mach with compressibility at its default {WATER_COMPRESSIBILITY}, "
+                              "or compressibility with compressibility_mach = 0")
 
     def source(self, pos, vel, nbrs: fk.Neighbours, number_density: np.ndarray, role: np.ndarray,
                dt: float) -> np.ndarray:
@@ -42,7 +81,7 @@ class PPESource(Concern):
         """rho alpha / dt^2, the shift of the PPE's diagonal (0 in the first step of the rate form)."""
         if first_step and self.options.compressibility_form == "rate":
             return 0.0
-        return self.fluid.rho * self.options.compressibility / dt**2
+        return self.fluid.rho * self.compressibility / dt**2
 
     def compressibility_reference(self, pressure_before: np.ndarray, of_zero: np.ndarray) -> np.ndarray:
         """The unknown that the compressibility term measures the pressure from: that of p = 0
@@ -65,6 +104,7 @@ class DensitySource(PPESource, value="density"):
 
     @classmethod
     def validate(cls, options):
+        super().validate(options)
         if options.density_error_weight != 0.0:
             raise OptionError("density_error_weight adds the Eq. 10 density error to a higher-order source; "
                               "with ppe_source = 'density' it must be 0 (use density_relaxation instead)")
