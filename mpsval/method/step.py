@@ -145,7 +145,7 @@ class Simulation:
         #: t = 0 (the initial velocity) or the peak speed of a moving wall, as in a case without gravity
         self.velocity_scale = max(self.free_fall_speed, fastest(self.particles.vel),
                                   *(motion.peak_speed for motion in self.walls.motions))
-        self.stages = Stages.build(options, self.lattice, Fluid(case.rho, case.nu, self.velocity_scale))
+        self.stages = Stages.build(options, self.lattice, Fluid(case.rho, case.nu, self.velocity_scale, fluid_height))
         self.pressure_solve = PressureSolve(options, self.n_pressure)
         self.cache = NeighbourCache(max(self.lattice.re_n, self.lattice.re_lap), self.lattice.re_n,
                                     options.neighbour_skin_over_l0 * dx, self.n_pressure)
@@ -170,7 +170,11 @@ class Simulation:
                                             self.max_acceleration)
 
     def time_step(self) -> float:
-        return min(self.time_step_limits().values())
+        limits = self.time_step_limits()
+        if not limits:
+            raise ValueError(f"case {self.case.name!r} sets no limit on dt: no gravity, nothing moving and nu = 0; "
+                             "set dt_max in seconds (dt_max_number = 0)")
+        return min(limits.values())
 
     def update_diagnostics(self) -> None:
         """Number density and free-surface flags of the current positions (a step leaves those of

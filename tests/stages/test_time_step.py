@@ -1,11 +1,14 @@
 """The time-step rules (mpsval.method.stages.time_step): the flow rule's start-up and growth limit, the acceleration
 limit, and a restart that keeps both (options time_step_speed and acceleration_number)."""
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 
 from mpsval.cases.builtin import builtin_case
-from mpsval.method.options import method_options
+from mpsval.method.options import OptionError, method_options
 from mpsval.method.stages.time_step import DT_GROWTH
 from mpsval.method.step import Simulation
 
@@ -65,3 +68,26 @@ def test_a_restart_keeps_the_acceleration_limit_bitwise():
         second.step()
     for name in ("pos", "vel", "p"):
         np.testing.assert_array_equal(getattr(second.particles, name), getattr(first.particles, name))
+
+
+def test_dt_max_number_is_a_fraction_of_the_fluid_height_over_the_velocity_scale():
+    # catches: dt_max_number ignored, a bound on l0/U (it would scale with dx), and H or U of
+    # another case: on the still tank (H = 0.2 m) 0.01 H/U = 0.01 sqrt(H/(2 g)), the default
+    # 1e-3 s within 1 %, and it is the dt of the coarse tank from rest
+    sim, dts = steps_of("hydrostatic", {"dt_max_number": 0.01}, 0.02, 3)
+    bound = 0.01 * math.sqrt(0.2 / (2 * 9.81))
+    assert sim.time_step_limits()["dt_max"] == pytest.approx(bound, rel=1e-12)
+    assert dts == [pytest.approx(bound, rel=1e-12)] * 3
+    # in seconds without it
+    assert steps_of("hydrostatic", {}, 0.02, 1)[1] == [1e-3]
+
+
+def test_dt_max_in_seconds_and_its_number_are_not_both_set_and_a_run_needs_a_limit():
+    with pytest.raises(OptionError, match=r"dt_max = 0\.002 and dt_max_number = 0\.02 both bound dt"):
+        method_options("cmps", {"dt_max": 2e-3, "dt_max_number": 0.02})
+    # the drop at rest has no velocity scale, and with nu = 0 no limit on dt at all
+    case = dataclasses.replace(builtin_case("elliptic-drop"), velocity_gradient=((0.0, 0.0), (0.0, 0.0)), nu=0.0)
+    sim = Simulation(case, method_options("cmps", {"dt_max_number": 0.01}), 0.02)
+    with pytest.raises(ValueError, match="sets no limit on dt: no gravity, nothing moving and nu = 0; set dt_max"):
+        sim.step()
+    assert Simulation(case, method_options("cmps"), 0.02).step().dt == 1e-3

@@ -24,12 +24,19 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class Fluid:
     """The fluid's constants that the stages use: density rho (kg/m^3), kinematic viscosity nu (m^2/s),
-    and the case's velocity scale U (m/s, :attr:`mpsval.method.step.Simulation.velocity_scale`) that
-    the settings given as numbers against it (compressibility_mach) are scaled by."""
+    and the case's scales that the settings given as numbers against them are scaled by: the velocity
+    scale U (m/s, :attr:`mpsval.method.step.Simulation.velocity_scale`; compressibility_mach) and the
+    initial fluid height H (m; dt_max_number, against the time scale H/U)."""
 
     rho: float
     nu: float
     velocity_scale: float = 0.0
+    fluid_height: float = 0.0
+
+    @property
+    def time_scale(self) -> float:
+        """H/U, the time the velocity scale takes over the fluid height (inf without a velocity scale)."""
+        return self.fluid_height / self.velocity_scale if self.velocity_scale > 0.0 else float("inf")
 
 
 class Stage:

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from mpsval.method.settings import Setting
+from mpsval.method.settings import OptionError, Setting
 from mpsval.method.stages.base import Concern
 
+#: the default dt_max, s (docs/methods.md, "Units and scaling": why it is not yet dt_max_number)
+DT_MAX = 1.0e-3
 #: time_step_speed = flow: the most a step may lengthen dt, so that the flow's own limits take over
 #: gradually from the free-fall step the run starts with
 DT_GROWTH = 1.05
@@ -20,13 +24,34 @@ class TimeStep(Concern):
     doc = "the speed of the Courant limit: the free-fall speed sqrt(2 |g| H) at least, or the flow's own"
     settings = (
         Setting("courant", 0.2, "C in dt <= C l0 / speed (a common choice for MPS; the paper gives none)", 1e-4, 1.0),
-        Setting("dt_max", 1.0e-3, "an upper bound on dt in seconds, while the fluid is at rest", 1e-9, 1.0),
+        Setting("dt_max", DT_MAX, "an upper bound on dt in seconds, while the fluid is at rest; used while "
+                "dt_max_number is 0", 1e-9, 1.0),
+        Setting("dt_max_number", 0.0,
+                "dt <= number H/U in place of dt_max, H the initial fluid height and U the case's velocity scale, "
+                "so that the bound scales with the case (0.01: 1.01 ms on the still tank, H = 0.2 m); 0 is off",
+                0.0, 1.0),
         Setting("acceleration_number", 0.0,
                 "C_a in dt <= C_a sqrt(l0 / max|a|) over the last step's fluid accelerations (the force criterion "
                 "of SPH codes, Monaghan 1992); 0 is off", 0.0, 1.0),
         Setting("viscous_number", 0.125, "dt <= number l0^2 / nu: the explicit-diffusion limit of Eq. 20 with margin",
                 1e-4, 0.25),
     )
+
+    @classmethod
+    def validate(cls, options):
+        if options.dt_max_number > 0.0 and options.dt_max != DT_MAX:
+            raise OptionError(f"dt_max = {options.dt_max} and dt_max_number = {options.dt_max_number} both bound dt; "
+                              f"set one: dt_max_number with dt_max at its default {DT_MAX}, or dt_max in seconds "
+                              "with dt_max_number = 0")
+
+    def upper_bound(self) -> dict[str, float]:
+        """The dt_max limit: dt_max_number H/U where set (none without a velocity scale), else dt_max
+        in seconds."""
+        options = self.options
+        if options.dt_max_number == 0.0:
+            return {"dt_max": options.dt_max}
+        bound = options.dt_max_number * self.fluid.time_scale
+        return {"dt_max": bound} if math.isfinite(bound) else {}
 
     @property
     def tracks_acceleration(self) -> bool:
@@ -58,7 +83,7 @@ class FreeFallSpeed(TimeStep, value="free-fall"):
     from rest does not start with a step too long for the speed it soon reaches."""
 
     def courant_speed(self, fastest, free_fall_speed, first_step, last_dt):
-        return max(fastest, free_fall_speed), {"dt_max": self.options.dt_max}
+        return max(fastest, free_fall_speed), self.upper_bound()
 
 
 class FlowSpeed(TimeStep, value="flow"):
@@ -67,5 +92,5 @@ class FlowSpeed(TimeStep, value="flow"):
 
     def courant_speed(self, fastest, free_fall_speed, first_step, last_dt):
         if first_step:
-            return max(fastest, free_fall_speed), {"dt_max": self.options.dt_max}
-        return fastest, {"dt_max": self.options.dt_max, "growth": DT_GROWTH * last_dt}
+            return max(fastest, free_fall_speed), self.upper_bound()
+        return fastest, {**self.upper_bound(), "growth": DT_GROWTH * last_dt}
