@@ -19,7 +19,7 @@ from mpsval.io.progress import Progress
 from mpsval.kernels.constants import KIND_FLUID
 from mpsval.method.simulate import simulate
 from mpsval.method.step import SimulationError
-from mpsval.vv import campaign, tasks, validation
+from mpsval.vv import campaign, reference_data, tasks, validation
 from mpsval.vv.tasks import RunRecord, Task
 
 RUNS = validation.CaseRuns((0.04,), 1.0, max_steps=3)
@@ -236,10 +236,14 @@ def test_the_report_draws_every_case_s_gated_metrics_against_dx_and_its_historie
     page = (vv_run / "report.md").read_text()
     validation = read_vv_archive(vv_run / campaign.ARCHIVE_NAME)["validation"]
     assert set(validation.children) == {"hydrostatic", "surge-front"}
+    # the surge front's reference is the Martin & Moyce series of the data directory; without it
+    # its rows have no reference and so no band (the hydrostatic answer is exact, always there)
+    with_reference = {"hydrostatic"} | ({"surge-front"} if reference_data.data_dir() is not None else set())
     for case, node in validation.children.items():
         ds = node.to_dataset()
         banded = (ds.gated.values == 1) & np.isfinite(ds.reference.values)
-        assert banded.any() and not np.isnan(ds.band_high.values[banded]).any(), case
+        assert not np.isnan(ds.band_high.values[banded]).any(), case
+        assert banded.any() == (case in with_reference), case
         assert (vv_run / "plots" / f"metrics_{case}.png").stat().st_size > 10_000
         assert f"](plots/metrics_{case}.png)" in page
     for dx in (0.06, 0.04, 0.0266):  # the case with a gauge: a history at every resolution
