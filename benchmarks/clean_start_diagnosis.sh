@@ -1,13 +1,14 @@
 #!/bin/sh
 # The clean-start diagnosis, one factor at a time: the still tank from rest (dx = H/40, 0-2 s), the
-# standing wave (50 particles per depth, four periods) and, for the options that act without
-# gravity, the elliptic drop. Rows go to $OUT/pressure_<case>.csv keyed by preset and options; the
+# standing wave (50 particles per depth, four periods), for the options that act without
+# gravity the elliptic drop and, for the best variant, the Lobovsky dam break (dx = 5 mm, to 0.8 s). Rows go to $OUT/pressure_<case>.csv keyed by preset and options; the
 # metrics and targets are those of benchmarks/pressure.py (docs/methods.md cites the rows).
 #
-#   OMP_NUM_THREADS=1 sh benchmarks/clean_start_diagnosis.sh [start|tank|wave|drop ...]   # OUT=reports/bench/clean_start
+#   OMP_NUM_THREADS=1 sh benchmarks/clean_start_diagnosis.sh [start|tank|wave|drop|lobovsky ...]   # OUT=reports/bench/clean_start
 #
-# About 1 min (start: the tank's first three steps), 1 h (tank), 1.5 h (wave) and 5 min (drop) on one
-# core; each case may run alone (each writes its own file).
+# About 1 min (start: the tank's first three steps), 1 h (tank), 1.5 h (wave), 5 min (drop) and 15 min
+# (lobovsky) on one core; each case may run alone (each writes its own file). The paper presets'
+# Lobovsky rows are benchmarks/pressure.py's own.
 set -e
 OUT=${OUT:-reports/bench/clean_start}
 PYTHON=${PYTHON:-.venv/bin/python}
@@ -81,7 +82,11 @@ drop_rows() {  # the options that act without gravity, on the new preset
     run drop $NEW $PRESSURE --set gradient=difference --set density_error_weight=0
 }
 
+lobovsky_rows() {  # the best variant against the experiment: the sensor-1 step noise the clean start must keep
+    run lobovsky $NEW $PRESSURE --set gradient=difference --set gradient_correction=gc --set density_error_weight=0 --set collision=true --set shifting=none
+}
+
 for case in $CASES; do
-    [ "$case" = drop ] || run "$case" "mps cmps cmps-sbv cmps-hs $NEW"  # every preset as it is
+    [ "$case" = drop ] || [ "$case" = lobovsky ] || run "$case" "mps cmps cmps-sbv cmps-hs $NEW"  # every preset as it is
     "${case}_rows"
 done
