@@ -1,4 +1,4 @@
-"""Cases: geometry, fluid, gravity, initial velocity, gauges, wall motion and run length (2-D).
+"""Cases: geometry, fluid, gravity, initial velocity, gauges, wall profile, wall motion and run length (2-D).
 
 A :class:`Case` holds only plain values, so that a case file (TOML) maps onto it one to one.
 Built-in cases are in :mod:`mpsval.cases.builtin`.
@@ -33,6 +33,31 @@ class Gauge:
     radius_over_l0: float = 2.0
 
 
+#: the side of a wall profile's wall the fluid is on: the direction from the wall into the fluid
+WALL_SIDES = ("-x", "+x")
+
+
+@dataclass(frozen=True)
+class WallProfile:
+    """The impacted wall whose measures a run records (mpsval.method.wall_profile defines them): the
+    vertical wall surface x = ``x`` with the fluid on its ``fluid_side``, gauges every l0 from the bed
+    z = ``bed`` up to ``bed + height``, the near-wall band ``band_over_l0`` spacings wide, and the
+    run-up jet: the wall-attached fluid above ``bed + jet_level``. Lengths in m."""
+
+    x: float
+    fluid_side: str
+    height: float
+    jet_level: float
+    bed: float = 0.0
+    band_over_l0: float = 2.0
+    radius_over_l0: float = 2.0
+
+    @property
+    def into_fluid(self) -> float:
+        """+1 when the fluid lies at x > the wall, -1 when at x < it."""
+        return 1.0 if self.fluid_side == "+x" else -1.0
+
+
 @dataclass(frozen=True)
 class Case:
     """A 2-D free-surface case. Lengths in m, times in s, SI units throughout."""
@@ -64,6 +89,12 @@ class Case:
     options: dict = field(default_factory=dict)
     #: a fluid particle leaving the domain stops the run ("stop") or is frozen and counted ("deactivate")
     on_leave: str = "stop"
+    #: the impacted wall whose pressure profile, depth, force and run-up jet the run records
+    wall_profile: WallProfile | None = None
+
+    def fluid_top(self) -> float:
+        """The highest z of the fluid at the start (m)."""
+        return max(shape.bounds()[3] for shape in self.fluid)
 
     def motion_of(self, k: int) -> Motion | None:
         """The motion of wall block k (None: fixed)."""

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from mpsval.cases import ON_LEAVE, SAMPLING_RULE, Case, Gauge
+from mpsval.cases import ON_LEAVE, SAMPLING_RULE, WALL_SIDES, Case, Gauge, WallProfile
 from mpsval.cases.geometry import CosineSurface, Polygon, Rectangle, Tank
 from mpsval.cases.motion import MOTION_TYPES, Piston, Sinusoidal, Table
 
@@ -374,6 +374,8 @@ CASE_SCHEMA = {
     "wall": Field(_list_of_tables, default=[], doc="solid blocks, fixed or moving (see [[fluid]] and [[wall]])"),
     "initial_velocity": Field(_table, default={}, doc="the fluid's velocity at t = 0 (see [initial_velocity])"),
     "gauge": Field(_list_of_tables, default=[], doc="pressure gauges (see [[gauge]])"),
+    "wall_profile": Field(_table, doc="the impacted wall whose pressure profile, depth, force and run-up jet "
+                                      "the run records (see [wall_profile]); without it, none"),
     "domain": Field(_vector(4), unit="m",
                     doc="[xmin, zmin, xmax, zmax]: the region the particles may occupy; by default the bounds of "
                         "the tank and every block, widened by a quarter of their width and height on each side",
@@ -396,14 +398,47 @@ INITIAL_VELOCITY_SCHEMA = {
     "offset": Field(PAIR, default=(0.0, 0.0), unit="m/s", doc="b = [u0, w0], the uniform part"),
 }
 
+#: the sampling radius of a gauge, as a [[gauge]] and the [wall_profile] give it
+GAUGE_RADIUS = Field(_number(0.0, 10.0, strict_low=True), default=2.0, unit="l0", doc="the sampling radius over dx")
+
 GAUGE_SCHEMA = {
     "name": Field(_slug, required=True, doc="names the gauge's series in probes.nc", constraint="unique"),
     "position": Field(PAIR, required=True, unit="m", doc="the gauge point [x, z]", constraint="inside the domain"),
-    "radius_over_l0": Field(_number(0.0, 10.0, strict_low=True), default=2.0, unit="l0",
-                            doc="the sampling radius over dx"),
+    "radius_over_l0": GAUGE_RADIUS,
     "rule": Field(_choice((SAMPLING_RULE,)), default=SAMPLING_RULE,
                   doc="how the gauge turns particle pressures into one reading (the one rule there is)"),
 }
+
+WALL_PROFILE_SCHEMA = {
+    "x": Field(ANY_NUMBER, required=True, unit="m", doc="the wall's surface line (a tank's side walls: x = 0 and "
+                                                        "x = width)", constraint="inside the domain"),
+    "fluid_side": Field(_choice(WALL_SIDES), required=True,
+                        doc="the direction from the wall into the fluid (\"-x\": the fluid lies at x < the wall)"),
+    "bed": Field(ANY_NUMBER, default=0.0, unit="m", doc="the bed's z at the wall, where the profile starts",
+                 constraint="below the initial fluid's top"),
+    "height": Field(POSITIVE, unit="m", doc="how far above the bed the gauges reach; none: 1.5 H, H the initial "
+                                            "fluid's top above the bed", constraint="bed + height inside the domain"),
+    "jet_level": Field(POSITIVE, unit="m", doc="the height above the bed from which the wall-attached fluid is the "
+                                               "run-up jet; none: H"),
+    "band_over_l0": Field(_number(0.0, 10.0, strict_low=True), default=2.0, unit="l0",
+                          doc="the width of the near-wall band of fluid that the depth, the shares and the jet's "
+                              "attachment are measured in"),
+    "radius_over_l0": GAUGE_RADIUS,
+}
+#: the initial fluid height H sets the profile's default reach, WALL_PROFILE_REACH H
+WALL_PROFILE_REACH = 1.5
+
+
+def _wall_profile(table: dict, fluid) -> WallProfile:
+    """The [wall_profile] table with its defaults resolved against the initial fluid height."""
+    w = _fields("wall_profile", table, WALL_PROFILE_SCHEMA)
+    fluid_height = max(shape.bounds()[3] for shape in fluid) - w["bed"]
+    if fluid_height <= 0.0:
+        raise CaseFileError(f"wall_profile.bed = {w['bed']:g} is out of range; allowed wall_profile.bed < the "
+                            f"initial fluid's top z = {w['bed'] + fluid_height:g}")
+    height = w["height"] if w["height"] is not None else WALL_PROFILE_REACH * fluid_height
+    jet_level = w["jet_level"] if w["jet_level"] is not None else fluid_height
+    return WallProfile(w["x"], w["fluid_side"], height, jet_level, w["bed"], w["band_over_l0"], w["radius_over_l0"])
 
 
 def parse_case(data: dict) -> Case:
@@ -433,7 +468,8 @@ def parse_case(data: dict) -> Case:
                 gravity=v["gravity"], rho=v["rho"], nu=v["nu"], velocity_gradient=velocity["gradient"],
                 velocity_offset=velocity["offset"], gauges=tuple(gauges), output_interval=v["output_interval"],
                 domain=domain, references=v["references"], notes=v["notes"], method=v["method"],
-                options=dict(v["options"]), on_leave=v["on_leave"])
+                options=dict(v["options"]), on_leave=v["on_leave"],
+                wall_profile=None if v["wall_profile"] is None else _wall_profile(v["wall_profile"], fluid))
     check_geometry(case, case.dx)
     return case
 
@@ -486,6 +522,12 @@ def check_geometry(case: Case, dx: float) -> None:
         if not (dx0 <= gx <= dx1 and dz0 <= gz <= dz1):
             raise CaseFileError(f"gauge '{g.name}' at ({gx:g}, {gz:g}) lies outside the domain "
                                 f"[{dx0:g}, {dx1:g}] x [{dz0:g}, {dz1:g}] m")
+    profile = case.wall_profile
+    if profile is not None:
+        top = profile.bed + profile.height
+        if not (dx0 <= profile.x <= dx1 and dz0 <= profile.bed and top <= dz1):
+            raise CaseFileError(f"wall_profile at x = {profile.x:g} from z = {profile.bed:g} to {top:g} reaches outside "
+                                f"the domain [{dx0:g}, {dx1:g}] x [{dz0:g}, {dz1:g}] m")
     for label, shapes in (("fluid", case.fluid), ("wall", case.walls)):
         for k, shape in enumerate(shapes):
             bx0, bz0, bx1, bz1 = shape.bounds()
@@ -561,4 +603,7 @@ def case_to_toml(case: Case) -> str:
     for g in case.gauges:
         lines += ["[[gauge]]", f"name = {toml_value(g.name)}", f"position = {toml_value(list(g.position))}",
                   f"radius_over_l0 = {toml_value(g.radius_over_l0)}", f'rule = "{SAMPLING_RULE}"', ""]
+    if case.wall_profile is not None:
+        lines += ["[wall_profile]"] + [f"{key} = {toml_value(getattr(case.wall_profile, key))}"
+                                       for key in WALL_PROFILE_SCHEMA] + [""]
     return "\n".join(lines)

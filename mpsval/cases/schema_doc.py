@@ -24,6 +24,8 @@ from mpsval.cases.schema import (
     MOTION_SCHEMAS,
     SHAPE_SCHEMAS,
     TANK_SCHEMA,
+    WALL_PROFILE_REACH,
+    WALL_PROFILE_SCHEMA,
     WALL_SCHEMA,
     Field,
     toml_value,
@@ -139,6 +141,18 @@ GAUGE = f"""\
 A pressure gauge, sampled at every step into the run's probes.nc. Its reading: the {SAMPLING_DESCRIPTION}."""
 
 
+WALL_PROFILE = """\
+## `[wall_profile]`
+
+The impacted wall: a vertical wall surface x = `x` with the fluid on its `fluid_side`. A run records
+at every step, into probes.nc's group `wall_profile`, the pressure at gauges every l0 on the wall line
+from the bed up to `bed + height` (the `[[gauge]]` rule, radius `radius_over_l0`), the depth h at the
+wall, the wall force per unit width F = ∫ p dz and its moment about the bed, by height the share of
+near-wall fluid with p = 0 and the share flagged free surface, and the run-up jet's thickness and
+speed; [measures.md](measures.md) defines each. H is the initial fluid's top above the bed: `height`
+defaults to """ + f"{WALL_PROFILE_REACH:g}" + """ H and `jet_level` to H."""
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
@@ -197,7 +211,7 @@ def _builtin_list() -> str:
 
 
 #: the section of each key of CASE_SCHEMA that is a table or an array of tables
-TABLE_SECTIONS = ("options", "tank", "fluid", "wall", "initial_velocity", "gauge")
+TABLE_SECTIONS = ("options", "tank", "fluid", "wall", "initial_velocity", "gauge", "wall_profile")
 
 
 def markdown() -> str:
@@ -221,6 +235,7 @@ def markdown() -> str:
         WALL_MOTION.format(types=_choices(MOTION_TYPES)), *motions,
         INITIAL_VELOCITY + "\n\n" + _table("initial_velocity", INITIAL_VELOCITY_SCHEMA),
         GAUGE + "\n\n" + _table("gauge[]", GAUGE_SCHEMA),
+        WALL_PROFILE + "\n\n" + _table("wall_profile", WALL_PROFILE_SCHEMA),
         _builtin_list(),
     ]
     return "\n\n".join(sections) + "\n"

@@ -11,7 +11,9 @@ never loses a completed snapshot.
   keeps that count as it was when its last snapshot was marked complete
   (``mpsval_probe_records_at_last_snapshot``): readers trust the smaller of the two, so a run killed
   inside the probes' sync, whose count can reach the disk before the rows' data, shows no fill
-  values as records.
+  values as records. A case with a ``[wall_profile]`` adds the group WALL_PROFILE, the same time
+  coordinate over the dims wall_level (the gauges' z) and wall_layer (the layers' mid-heights),
+  with the wall's measures (mpsval.method.wall_profile) and the declaration as its attributes.
 - ``checkpoints/``: float64 full state (npz) written to a temporary file, fsync'd, renamed.
 - ``case.toml`` (the resolved case; its sha256 is the archives' ``mpsval_case_sha256``),
   ``run.json`` (argv, versions, git commit, status with PID, host and heartbeat), ``mpsval.log``.
@@ -62,7 +64,15 @@ from mpsval.cases import SAMPLING_DESCRIPTION, SAMPLING_RULE
 from mpsval.io.provenance import global_attributes, provenance
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 from mpsval.method.probes import GaugeReadings
-from mpsval.method.series import FLUID_COUNT, GAUGE_SERIES, statistics_variables
+from mpsval.method.series import (
+    FLUID_COUNT,
+    GAUGE_SERIES,
+    WALL_COORDINATES,
+    WALL_LEVEL,
+    WALL_SERIES,
+    statistics_variables,
+)
+from mpsval.method.wall_profile import WallReadings, stack
 
 PARTICLES, PROBES, CASE, RUN, LOG, CHECKPOINTS = ("particles.nc", "probes.nc", "case.toml", "run.json",
                                                  "mpsval.log", "checkpoints")
@@ -73,6 +83,7 @@ COMPLETE_RECORDS = "mpsval_complete_records"
 RECORDS_AT_LAST_SNAPSHOT = "mpsval_probe_records_at_last_snapshot"
 CASE_SHA256 = "mpsval_case_sha256"
 STATISTICS = "step_statistics"
+WALL_PROFILE = "wall_profile"
 TIME_UNITS = "seconds since 1970-01-01 00:00:00"
 TIME_COMMENT = "simulated time since the start of the run; the epoch is nominal"
 KEEP_CHECKPOINTS = 2
@@ -251,6 +262,23 @@ class RunWriter:
             var.long_name = long_name
             if units:
                 var.units = units
+        if sim.wall_probe is not None:
+            self._create_wall_group(pr.createGroup(WALL_PROFILE))
+
+    def _create_wall_group(self, wall) -> None:
+        probe = self.sim.wall_probe
+        wall.setncatts(probe.attributes(self.sim.case.fluid_top()))
+        wall.createDimension("time", None)
+        _time_variable(wall)
+        for (name, long_name), values in zip(WALL_COORDINATES, (probe.levels, probe.layers), strict=True):
+            wall.createDimension(name, len(values))
+            coord = wall.createVariable(name, "f8", (name,))
+            coord.setncatts({"long_name": long_name, "units": "m", "axis": "Z", "positive": "up"})
+            coord[:] = values
+        for name, dtype, dim, long_name, units in WALL_SERIES:
+            var = wall.createVariable(name, dtype, ("time",) + ((dim,) if dim else ()), zlib=True, complevel=1,
+                                      shuffle=True)
+            var.setncatts({"long_name": long_name} | ({"units": units} if units else {}))
 
     def snapshot(self, output_time: float) -> None:
         """Writes the current state as the next snapshot, flushes the probes and syncs; a
@@ -274,7 +302,9 @@ class RunWriter:
 
     def _snapshot_bytes(self) -> int:
         """An upper bound of what the next snapshot adds: its fields and probe rows uncompressed."""
-        row = 8 * (len(ROW_SCALARS) + len(GaugeReadings._fields) * len(self.sim.probes.names))
+        probe = self.sim.wall_probe
+        wall = 0 if probe is None else len(probe.levels) + 3 * len(probe.layers) + len(WALL_SERIES) - 4
+        row = 8 * (len(ROW_SCALARS) + len(GaugeReadings._fields) * len(self.sim.probes.names) + wall)
         return self.sim.particles.n * SNAPSHOT_BYTES_PER_PARTICLE + len(self.probe_rows) * row
 
     def _space_needed(self) -> int:
@@ -306,7 +336,8 @@ class RunWriter:
     def probe(self, stats) -> None:
         self.probe_rows.append((stats.time, stats.step, stats.dt, stats.ppe_iterations, stats.ppe_residual,
                                 stats.n_free_surface, int(self.sim.inactive.sum()), stats.kinetic_energy,
-                                stats.potential_energy, stats.wall_work, self.sim.sample_probes()))
+                                stats.potential_energy, stats.wall_work, self.sim.sample_probes(),
+                                self.sim.sample_wall()))
 
     def _flush_probes(self) -> None:
         # Every row since the last complete snapshot is written, also when the probes' complete
@@ -334,6 +365,12 @@ class RunWriter:
                 # a resumed archive written before the fluid count existed goes on without it
                 if name in pr.variables:
                     pr[name][first:last, :] = np.array([getattr(reading, name) for reading in readings])
+        if WALL_PROFILE in pr.groups:
+            wall = pr[WALL_PROFILE]
+            wall["time"][first:last] = np.array([row[0] for row in rows])
+            series = stack([row[len(ROW_SCALARS) + 1] for row in rows], self.sim.wall_probe)
+            for name in WallReadings._fields:
+                wall[name][first:last] = getattr(series, name)
 
     def _mark_complete(self) -> None:
         # the pending attributes commit with the first new snapshot, so that a resume failing in
@@ -669,10 +706,17 @@ def open_probes(run_dir: Path):
     with snapshot_lock(run_dir, exclusive=False):
         with netCDF4.Dataset(Path(run_dir) / PARTICLES) as particles, netCDF4.Dataset(path) as probes:
             records = trusted_probe_records(particles, probes)
+            wall = WALL_PROFILE in probes.groups
         with xr.open_dataset(path, engine="netcdf4", decode_times=False) as ds, \
-                xr.open_dataset(path, engine="netcdf4", decode_times=False, group=STATISTICS) as stats:
-            # the statistics' time is the gauges' (an archive written before it existed has none)
-            merged = xr.merge([ds, stats.drop_vars("time", errors="ignore")], combine_attrs="override").load()
+                xr.open_dataset(path, engine="netcdf4", decode_times=False, group=STATISTICS) as stats, \
+                (xr.open_dataset(path, engine="netcdf4", decode_times=False, group=WALL_PROFILE) if wall
+                 else contextlib.nullcontext(xr.Dataset())) as walls:
+            # the statistics' and the wall profile's time is the gauges' (an archive written before
+            # the statistics' time existed has none); the wall profile's attributes go on wall_level
+            if wall:
+                walls[WALL_LEVEL].attrs.update(walls.attrs)
+            merged = xr.merge([ds, *(group.drop_vars("time", errors="ignore") for group in (stats, walls))],
+                              combine_attrs="override").load()
     yield merged.isel(time=slice(0, records))
 
 

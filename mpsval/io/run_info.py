@@ -20,6 +20,19 @@ def status_line(run_dir: Path, record: dict) -> str:
     return f"interrupted (the writer, {who}, is gone; continue with mpsval run --resume --out {run_dir})"
 
 
+def _wall_lines(pr) -> list[str]:
+    """The wall profile's extremes (probes.nc's group WALL_PROFILE, mpsval.method.wall_profile)."""
+    wall, t = pr["wall_level"], pr["time"].values
+    lines = [f"wall profile    x = {wall.attrs['wall_x']:g} m, {wall.size} gauges from z = {float(wall[0]):g} to "
+             f"{float(wall[-1]):g} m"]
+    for name, label, unit in (("wall_force", "force", "N/m"), ("wall_moment", "moment", "N m/m"),
+                              ("wall_depth", "depth", "m"), ("wall_jet_thickness", "jet thickness", "m")):
+        series = pr[name].values
+        peak = int(np.argmax(series))
+        lines.append(f"wall {label:<14} max {series[peak]:.4g} {unit} at t = {t[peak]:.4f} s")
+    return lines
+
+
 def summary(run_dir: Path) -> str:
     run_dir = ra.require_run(run_dir)
     try:
@@ -58,5 +71,7 @@ def summary(run_dir: Path) -> str:
                 series = pr["pressure"].values[:, k]
                 peak = int(np.argmax(series))
                 lines.append(f"gauge {name:<10} max {series[peak]:.1f} Pa at t = {float(pr['time'][peak]):.4f} s")
+            if "wall_force" in pr:
+                lines += _wall_lines(pr)
     lines.append(f"trusted sha256  {ra.trusted_digest(run_dir)} (case.toml, attributes, complete snapshots and records)")
     return "\n".join(lines)

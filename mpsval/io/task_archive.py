@@ -7,6 +7,9 @@ and a finished run is never repeated:
 - ``time`` (every step, s), ``gauge`` (names); ``pressure(time, gauge)`` and
   ``pressure_nearest_wall(time, gauge)`` in Pa, ``gauge_x``, ``gauge_z`` and ``nearest_wall_z``
   (the wall particle nearest each gauge) in m;
+- the wall profile's measures of every step (``wall_pressure(time, wall_level)``, ``wall_depth``,
+  ``wall_force``, ... as in a run archive's probes.nc, mpsval.method.series), where the case declares
+  a ``[wall_profile]``;
 - ``sample(sample, component)``: the case's own per-step measurements (water levels, front
   position, field errors; their layout is the case's, mpsval.vv.validation);
 - snapshots at the case's output interval: ``snapshot_time``; ``snapshot_x``, ``snapshot_z``,

@@ -46,12 +46,20 @@ class ProbeSet:
         return cls(tuple(g.name for g in gauges), points, radius, nearest)
 
     def sample(self, pos: np.ndarray, p: np.ndarray, kind: np.ndarray) -> GaugeReadings:
-        mean = np.zeros(len(self.points))
-        fluid = np.zeros(len(self.points), dtype=np.int64)
-        carriers = kind != KIND_DUMMY
-        for k, point in enumerate(self.points):
-            near = carriers & (((pos - point) ** 2).sum(axis=1) <= self.radius[k] ** 2)
-            if near.any():
-                mean[k] = p[near].mean()
-                fluid[k] = np.count_nonzero(kind[near] == KIND_FLUID)
+        mean, fluid = mean_within_radius(self.points, self.radius, pos, p, kind)
         return GaugeReadings(mean, p[self.nearest_wall], fluid)
+
+
+def mean_within_radius(points: np.ndarray, radius: np.ndarray, pos: np.ndarray, p: np.ndarray,
+                       kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per point, the mean pressure of the wall and fluid particles within its radius (0 where none
+    is) and the number of fluid particles among them."""
+    mean = np.zeros(len(points))
+    fluid = np.zeros(len(points), dtype=np.int64)
+    carriers = kind != KIND_DUMMY
+    for k, point in enumerate(points):
+        near = carriers & (((pos - point) ** 2).sum(axis=1) <= radius[k] ** 2)
+        if near.any():
+            mean[k] = p[near].mean()
+            fluid[k] = np.count_nonzero(kind[near] == KIND_FLUID)
+    return mean, fluid

@@ -11,8 +11,17 @@ from mpsval.cases import SAMPLING_RULE, Case
 from mpsval.method.options import MethodOptions, resolve
 from mpsval.method.probes import GaugeReadings
 from mpsval.method.schedule import OutputSchedule, StepSchedule
-from mpsval.method.series import GAUGE_SERIES, TIME_LONG_NAME, statistics_variables
+from mpsval.method.series import (
+    GAUGE_SERIES,
+    TIME_LONG_NAME,
+    WALL_COORDINATES,
+    WALL_LAYER,
+    WALL_LEVEL,
+    WALL_SERIES,
+    statistics_variables,
+)
 from mpsval.method.step import Simulation, StepStats
+from mpsval.method.wall_profile import WallProbe, WallReadings, stack
 
 
 @dataclass
@@ -52,12 +61,16 @@ class SimulationResult:
     nearest_wall: np.ndarray  # index of the wall particle nearest each gauge
     snapshots: list[Snapshot]
     stats: list[StepStats]
+    #: the wall profile's gauges and its measures at every step (None: the case declares no wall profile)
+    wall_probe: WallProbe | None = None
+    wall: WallReadings | None = None
 
     def to_xarray(self) -> xr.Dataset:
         """The series of every step as probes.nc holds them (mpsval.method.series names and
         describes them): the gauge readings over (time, station), the solver statistics over time
         (all but n_inactive, which only the run archive records), with the coordinates time (float
-        seconds since the start), step, station (the gauge names), station_x and station_z (m)."""
+        seconds since the start), step, station (the gauge names), station_x and station_z (m);
+        and the wall profile's measures (:meth:`wall_dataset`) where the case declares one."""
         readings = {name: (("time", "station"), getattr(self, name), _attributes(long_name, units))
                     for name, _, long_name, units in GAUGE_SERIES}
         held = {field.name for field in fields(StepStats)}
@@ -72,8 +85,20 @@ class SimulationResult:
                   "station": ("station", list(self.probe_names), {"long_name": "gauge name"}),
                   "station_x": ("station", positions[:, 0], _attributes("x position of the gauge", "m")),
                   "station_z": ("station", positions[:, -1], _attributes("z position of the gauge", "m"))}
-        return xr.Dataset(readings | statistics, coords=coords,
-                          attrs={"mpsval_case": self.case.name, "mpsval_dx": self.dx, "sampling_rule": SAMPLING_RULE})
+        series = xr.Dataset(readings | statistics, coords=coords,
+                            attrs={"mpsval_case": self.case.name, "mpsval_dx": self.dx, "sampling_rule": SAMPLING_RULE})
+        return series if self.wall is None else xr.merge([series, self.wall_dataset()], combine_attrs="override")
+
+    def wall_dataset(self) -> xr.Dataset:
+        """The wall profile's measures of every step (mpsval.method.wall_profile defines them) over
+        time and the coordinates wall_level (the gauges' z) and wall_layer (the layers' mid-heights),
+        with the profile's declaration as attributes of wall_level; empty without a wall profile."""
+        if self.wall is None:
+            return xr.Dataset()
+        return xr.Dataset({name: (("time",) + ((dim,) if dim else ()), getattr(self.wall, name),
+                                  _attributes(long_name, units)) for name, _, dim, long_name, units in WALL_SERIES},
+                          coords={"time": ("time", self.times, _attributes(TIME_LONG_NAME, "s")),
+                                  **wall_coordinates(self.wall_probe, self.case.fluid_top())})
 
     def probe(self, name: str) -> xr.DataArray:
         """The reading of gauge ``name`` at every step (Pa, rule mean-within-radius) over its time
@@ -94,6 +119,14 @@ def _attributes(long_name: str, units: str | None) -> dict[str, str]:
     return {"long_name": long_name} | ({"units": units} if units else {})
 
 
+def wall_coordinates(probe: WallProbe, fluid_top: float) -> dict:
+    """The coordinates wall_level and wall_layer (m), the declaration on wall_level."""
+    values = {WALL_LEVEL: probe.levels, WALL_LAYER: probe.layers}
+    return {name: (name, values[name], _attributes(long_name, "m")
+                   | (probe.attributes(fluid_top) if name == WALL_LEVEL else {}))
+            for name, long_name in WALL_COORDINATES}
+
+
 class _Recorder:
     """Collects gauge readings every step and snapshots when due."""
 
@@ -101,11 +134,14 @@ class _Recorder:
         self.snapshots = [snapshot(sim)]
         self.times: list[float] = []
         self.readings: list[GaugeReadings] = []
+        self.wall: list[WallReadings] = []
         self.stats: list[StepStats] = []
 
     def __call__(self, sim: Simulation, stats: StepStats, snapshot_due: bool) -> None:
         self.stats.append(stats)
         self.readings.append(sim.sample_probes())
+        if sim.wall_probe is not None:
+            self.wall.append(sim.sample_wall())
         self.times.append(sim.time)
         if snapshot_due:
             self.snapshots.append(snapshot(sim))
@@ -140,4 +176,5 @@ def simulate(case: Case, method: str | MethodOptions | None = None, dx: float | 
     sim.advance(t_end, schedule, observers, max_steps=max_steps)
     return SimulationResult(case, opts, dx, sim.particles.kind.copy(), sim.particles.ids.copy(), sim.probes.names,
                             np.array(recorder.times), *recorder.series(len(sim.probes.names)),
-                            sim.probes.nearest_wall.copy(), recorder.snapshots, recorder.stats)
+                            sim.probes.nearest_wall.copy(), recorder.snapshots, recorder.stats, sim.wall_probe,
+                            stack(recorder.wall, sim.wall_probe) if sim.wall_probe is not None else None)

@@ -41,6 +41,7 @@ from mpsval.method.schedule import OutputSchedule, StepSchedule
 from mpsval.method.stages import Stages
 from mpsval.method.stages.base import Fluid
 from mpsval.method.stages.pressure_solve import PressureSolve
+from mpsval.method.wall_profile import WallProbe, WallReadings
 
 __all__ = ["Simulation", "SimulationError", "StepStats"]
 
@@ -150,6 +151,8 @@ class Simulation:
         self.cache = NeighbourCache(max(self.lattice.re_n, self.lattice.re_lap), self.lattice.re_n,
                                     options.neighbour_skin_over_l0 * dx, self.n_pressure)
         self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
+        #: the impacted wall's measures (mpsval.method.wall_profile), where the case declares the wall
+        self.wall_probe = WallProbe.create(case.wall_profile, dx) if case.wall_profile is not None else None
         self.number_density = np.zeros(self.particles.n)
         self.free_surface = np.zeros(self.particles.n, dtype=bool)
         self.energy = EnergyBudget.start(self.particles.pos[: self.n_fluid], self.gravity, case.rho, dx)
@@ -398,6 +401,14 @@ class Simulation:
 
     def sample_probes(self) -> GaugeReadings:
         return self.probes.sample(self.particles.pos, self.particles.p, self.particles.kind)
+
+    def sample_wall(self) -> WallReadings | None:
+        """The wall profile's measures now; None for a case without a wall profile."""
+        if self.wall_probe is None:
+            return None
+        part = self.particles
+        return self.wall_probe.sample(part.pos, part.vel, part.p, part.kind, self.free_surface,
+                                      np.flatnonzero(~self.inactive))
 
     # --- the time loop ------------------------------------------------------------------------
 

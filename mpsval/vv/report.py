@@ -367,6 +367,7 @@ def _run_figures(case: str, ds: xr.Dataset, experiment: xr.Dataset | None, out: 
         else:
             blocks.append(Text(f"The case has no pressure gauge: no pressure history at dx = {float(dx):g} m."))
         instants = [float(v) for v in str(ds.attrs.get("snapshot_instants", "")).split()]
+        blocks += _wall_profile_figure(case, float(dx), labelled, style, instants, out)
         with_snapshots = {p: key_snapshots(t, instants) for p, t in labelled.items()
                           if "snapshot_p" in t and t.sizes.get("snapshot", 0)}
         if with_snapshots:
@@ -412,6 +413,25 @@ def _gated_metrics(case: str, ds: xr.Dataset, out: Path) -> list:
 def _figure(heading: str, figure: Path, caption: str) -> list:
     """A drawn figure of the report under its own heading."""
     return [Heading(4, heading), Figure(f"{PLOT_DIR}/{figure.name}", caption)]
+
+
+def _wall_profile_figure(case: str, dx: float, labelled: dict[str, xr.Dataset], style: plots.HistoryStyle,
+                         instants: list[float], out: Path) -> list:
+    """The wall pressure profile of the runs at one resolution whose task archives hold one."""
+    profiles = {label: task for label, task in labelled.items() if plots.has_wall_profile(task)}
+    if not profiles:
+        return []
+    figure = plots.plot_wall_profile(profiles, style, instants, f"{case}, dx = {dx:g} m",
+                                     out / PLOT_DIR / f"wall_profile_{case}_dx{dx:g}.png")
+    experiment = (f"black dots: the experiment at its sensors ({', '.join(style.overlays)}), averaged over the same "
+                  "window on its own time axis" if style.overlays else "no experiment series at the wall")
+    return _figure(f"Wall pressure profile, dx = {dx:g} m", figure,
+                   f"{style.pressure_label} on the impacted wall against (z - z_bed)/H, H the initial fluid height, "
+                   f"averaged over {plots.SMOOTHING * 1000:g} ms around each instant: the run's impact (its "
+                   f"{plots.SMOOTHING * 1000:g} ms averaged pressure at the bed first above {plots.IMPACT_LEVEL:g} in "
+                   "these units), the peak of that pressure and the case's key instants after it; solid: the run's "
+                   "gauges every l0 (docs/measures.md); dashed: rho g (h - z) from the run's depth h at the wall; "
+                   f"{experiment}")
 
 
 def _energy_figure(case: str, dx: float, labelled: dict[str, xr.Dataset], out: Path) -> list:

@@ -7,7 +7,9 @@
 - snapshots: particles coloured by pressure at the snapshot instants of each run;
 - energy budgets: kinetic and potential energy, the solids' work and the balance of each run;
 - a mode's oscillation: the mode amplitude over its initial value against linear theory, and the
-  energy over the initial energy, of every run.
+  energy over the initial energy, of every run;
+- the wall pressure profile: p(z) on the impacted wall at a few instants of each run, against
+  rho g (h - z) from the run's depth at the wall and the experiment's sensors where the case has them.
 """
 
 from __future__ import annotations
@@ -375,3 +377,89 @@ def plot_oscillation(runs: Mapping[str, Oscillation], title: str, path: Path) ->
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+#: the wall profile's series in a task archive (mpsval.method.wall_profile)
+WALL_PROFILE_SERIES = ("wall_pressure", "wall_depth", "wall_force")
+#: the bed pressure, over the case's pressure scale, at which a run's wall impact is taken
+IMPACT_LEVEL = 0.1
+
+
+def has_wall_profile(task: xr.Dataset) -> bool:
+    """Whether a task archive holds a wall profile with records."""
+    return all(name in task for name in WALL_PROFILE_SERIES) and task.sizes.get("time", 0) > 1
+
+
+def window_mean(t: np.ndarray, values: np.ndarray, centre: float, width: float = SMOOTHING) -> np.ndarray:
+    """The mean of ``values`` (time first) over the samples within width/2 of ``centre`` (NaN when
+    none is)."""
+    near = np.abs(t - centre) <= 0.5 * width
+    return values[near].mean(axis=0) if near.any() else np.full(values.shape[1:], np.nan)
+
+
+def wall_instants(task: xr.Dataset, pressure_scale: float, later: list[float], most: int = 4) -> list[tuple[str, float]]:
+    """(name, t) of the instants at which a run's wall profile is drawn, from the SMOOTHING average
+    of the pressure at the profile's lowest gauge (on the bed): the impact, where that average first
+    exceeds IMPACT_LEVEL ``pressure_scale``; its peak, where it is largest after the impact; then the
+    ``later`` instants (s, the case's key instants) after the peak, up to ``most`` in all. Empty when
+    the record is too short to average or the average never reaches the impact level."""
+    ts, bed = smoothed(task.time.values, task.wall_pressure.values[:, 0])
+    wet = bed > IMPACT_LEVEL * pressure_scale
+    if not wet.any():
+        return []
+    impact = int(np.argmax(wet))
+    peak = impact + int(np.argmax(bed[impact:]))
+    chosen = [("impact", float(ts[impact]))] + ([("peak", float(ts[peak]))] if peak != impact else [])
+    chosen += [("", t) for t in later if ts[peak] < t <= ts[-1]]
+    return chosen[:most]
+
+
+def wall_profile_figure(runs: Mapping[str, xr.Dataset], style: HistoryStyle, later: list[float], title: str):
+    """One row of panels per run (label -> task archive with a wall profile), one column per instant
+    (:func:`wall_instants`, ``later`` the case's key instants in s): the SMOOTHING window
+    mean of the wall pressure against z over H (the initial fluid height above the bed), the
+    hydrostatic rho g (h - z) of the window-mean depth h, and the window mean of the experiment's
+    series at each gauge it overlays, at that gauge's height."""
+    instants = {label: wall_instants(task, style.pressure_scale, later) for label, task in runs.items()}
+    columns = max([len(v) for v in instants.values()] + [1])
+    fig, axes = plt.subplots(len(runs), columns, figsize=(3.0 * columns + 0.8, 2.9 * len(runs) + 0.6), squeeze=False,
+                             sharex=True, sharey=True)
+    for r, (label, task) in enumerate(runs.items()):
+        level = task.wall_level
+        bed, height = float(level.attrs["bed"]), float(level.attrs["initial_fluid_height"])
+        z = (level.values - bed) / height
+        rho_g = style.pressure_scale / height
+        t = task.time.values
+        for c in range(columns):
+            ax = axes[r][c]
+            if c >= len(instants[label]):
+                ax.set_visible(False)
+                continue
+            name, centre = instants[label][c]
+            profile = window_mean(t, task.wall_pressure.values, centre) / style.pressure_scale
+            depth = float(window_mean(t, task.wall_depth.values, centre))
+            ax.plot(profile, z, color=_colours()[0], linewidth=1.4, label="run, p(z)")
+            ax.plot(rho_g * np.clip(depth - (level.values - bed), 0.0, None) / style.pressure_scale, z, color="grey",
+                    linestyle="--", linewidth=1.0, label="rho g (h - z), h of the run")
+            for gauge, (x, y) in style.overlays.items():
+                if gauge in task.gauge.values:
+                    sensor = float(window_mean(x / style.time_scale, y, centre))
+                    gauge_z = (float(task.gauge_z.sel(gauge=gauge)) - bed) / height
+                    ax.plot(sensor, gauge_z, "ko", markersize=4, label="experiment" if gauge ==
+                            next(iter(style.overlays)) else None)
+            ax.set_title(f"{label}, {name + ' ' if name else ''}t = {centre:.3f} s", fontsize=8, loc="left")
+            ax.grid(True, linewidth=0.3)
+            ax.tick_params(labelsize=7)
+        axes[r][0].set_ylabel("(z - z_bed) / H", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel(style.pressure_label, fontsize=8)
+    axes[0][0].legend(fontsize=6, loc="upper right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_wall_profile(runs: Mapping[str, xr.Dataset], style: HistoryStyle, later: list[float], title: str,
+                      path: Path) -> Path:
+    """:func:`wall_profile_figure` written to ``path``."""
+    return _save(wall_profile_figure(runs, style, later, title), path)

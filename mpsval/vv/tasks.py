@@ -144,7 +144,8 @@ def _dataset(result: SimulationResult, samples: np.ndarray) -> xr.Dataset:
         "kind": ("particle", result.kind.astype(np.int8), kinds),
         **_energy_budget(result),
     }, coords={"time": ("time", result.times, {"units": "s"}), "gauge": [g.name for g in gauges],
-               "snapshot_time": ("snapshot", np.array([s.time for s in snaps]), {"units": "s"})})
+               "snapshot_time": ("snapshot", np.array([s.time for s in snaps]), {"units": "s"})}
+    ).merge(result.wall_dataset().drop_vars("time", errors="ignore"))
 
 
 def _energy_budget(result: SimulationResult) -> dict:

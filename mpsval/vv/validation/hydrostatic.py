@@ -13,7 +13,7 @@ from mpsval.vv import metrics
 from mpsval.vv.metrics import SMOOTHING
 from mpsval.vv.tasks import RunRecord
 from mpsval.vv.validation.events import hf_rms, step_noise, window
-from mpsval.vv.validation.spec import GRAVITY, CaseSpec, History, Row, Rule, at_most, fluid_indices, fluid_top, within
+from mpsval.vv.validation.spec import GRAVITY, CaseSpec, History, Row, Rule, at_most, fluid_indices, within
 
 
 def _rules() -> dict[str, Rule]:
@@ -42,7 +42,7 @@ def _experiment(directory):
 
 
 def _measure(case: Case, dx: float):
-    depth = fluid_top(case)
+    depth = case.fluid_top()
 
     def measure(sim):
         fluid = fluid_indices(sim)
@@ -53,7 +53,7 @@ def _measure(case: Case, dx: float):
 
 def _rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]:
     case = record.case
-    depth = fluid_top(case)
+    depth = case.fluid_top()
     rho_g = case.rho * -case.gravity[1]
     t = record.times
     t_half = 0.5 * t[-1]

@@ -29,7 +29,6 @@ from mpsval.vv.validation.spec import (
     Row,
     band_of,
     check_of,
-    fluid_top,
     variable_name,
 )
 
@@ -123,7 +122,7 @@ def assemble_case(name: str, runs: CaseRuns, presets: tuple[str, ...], profile: 
     coords = {"metric": metrics, "preset": list(presets), "resolution": np.array(runs.resolutions, dtype=np.float64)}
     dims = ("metric", "preset", "resolution")
     history = spec.history
-    depth = history.depth if history.depth is not None else fluid_top(case)
+    depth = history.depth if history.depth is not None else case.fluid_top()
     ds = xr.Dataset({
         "simulated": (dims, simulated),
         "reference": (dims, reference),

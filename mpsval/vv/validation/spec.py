@@ -143,11 +143,6 @@ def fluid_indices(sim) -> np.ndarray:
     return np.flatnonzero(~sim.inactive)
 
 
-def fluid_top(case: Case) -> float:
-    """The highest z of the case's fluid at the start (m)."""
-    return max(shape.bounds()[3] for shape in case.fluid)
-
-
 # --- experiment datasets ------------------------------------------------------------------------------
 
 def variable_name(text: str) -> str:
