@@ -42,6 +42,9 @@ SMALL_CASE = textwrap.dedent("""
     [[gauge]]
     name = "side"
     position = [0.2, 0.05]
+    [wall_profile]
+    x = 0.2
+    fluid_side = "-x"
 """)
 
 
@@ -114,6 +117,10 @@ def test_a_result_in_memory_holds_the_series_of_the_archive(finished_run, case_f
         np.testing.assert_array_equal(series["time"].values, archived["time"].values)
         np.testing.assert_array_equal(series["station"].values, archived["station_name"].values)
     assert set(archived.data_vars) - set(series.data_vars) == {"station_name", "sampling_radius", "n_inactive"}
+    # the wall profile's series, over the gauges' time, with the declaration on its height coordinate
+    assert archived["wall_pressure"].dims == ("time", "wall_level") and archived["wall_force"].attrs["units"] == "N m-1"
+    np.testing.assert_array_equal(series["wall_level"].values, archived["wall_level"].values)
+    assert archived["wall_level"].attrs["initial_fluid_height"] == 0.2 and np.isfinite(archived["wall_force"]).all()
     assert series["time"].dtype == np.float64 and series["time"].attrs["units"] == "s"
     bottom = result.probe("bottom")
     assert isinstance(bottom, xr.DataArray) and bottom.dims == ("time",) and bottom.attrs["units"] == "Pa"
@@ -140,6 +147,7 @@ def test_info_summarises_the_run(finished_run, capsys):
     assert main(["info", str(finished_run)]) == 0
     text = capsys.readouterr().out
     assert "status          complete" in text and "11 complete" in text and "gauge bottom" in text
+    assert "wall profile    x = 0.2 m, 16 gauges from z = 0 to 0.3 m" in text and "wall force" in text
 
 
 def test_export_vtk_reads_back_with_vtk(finished_run):

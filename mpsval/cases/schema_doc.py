@@ -145,7 +145,7 @@ WALL_PROFILE = """\
 ## `[wall_profile]`
 
 The impacted wall: a vertical wall surface x = `x` with the fluid on its `fluid_side`. A run records
-at every step, into probes.nc's group `wall_profile`, the pressure at gauges every l0 on the wall line
+at every step, into probes.nc, the pressure at gauges every l0 on the wall line
 from the bed up to `bed + height` (the `[[gauge]]` rule, radius `radius_over_l0`), the depth h at the
 wall, the wall force per unit width F = ∫ p dz and its moment about the bed, by height the share of
 near-wall fluid with p = 0 and the share flagged free surface, and the run-up jet's thickness and

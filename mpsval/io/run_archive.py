@@ -11,9 +11,9 @@ never loses a completed snapshot.
   keeps that count as it was when its last snapshot was marked complete
   (``mpsval_probe_records_at_last_snapshot``): readers trust the smaller of the two, so a run killed
   inside the probes' sync, whose count can reach the disk before the rows' data, shows no fill
-  values as records. A case with a ``[wall_profile]`` adds the group WALL_PROFILE, the same time
-  coordinate over the dims wall_level (the gauges' z) and wall_layer (the layers' mid-heights),
-  with the wall's measures (mpsval.method.wall_profile) and the declaration as its attributes.
+  values as records. A case with a ``[wall_profile]`` adds the dims wall_level (the gauges' z) and
+  wall_layer (the layers' mid-heights) and the wall's measures over time and them
+  (mpsval.method.wall_profile), the declaration as attributes of wall_level.
 - ``checkpoints/``: float64 full state (npz) written to a temporary file, fsync'd, renamed.
 - ``case.toml`` (the resolved case; its sha256 is the archives' ``mpsval_case_sha256``),
   ``run.json`` (argv, versions, git commit, status with PID, host and heartbeat), ``mpsval.log``.
@@ -83,7 +83,6 @@ COMPLETE_RECORDS = "mpsval_complete_records"
 RECORDS_AT_LAST_SNAPSHOT = "mpsval_probe_records_at_last_snapshot"
 CASE_SHA256 = "mpsval_case_sha256"
 STATISTICS = "step_statistics"
-WALL_PROFILE = "wall_profile"
 TIME_UNITS = "seconds since 1970-01-01 00:00:00"
 TIME_COMMENT = "simulated time since the start of the run; the epoch is nominal"
 KEEP_CHECKPOINTS = 2
@@ -263,18 +262,16 @@ class RunWriter:
             if units:
                 var.units = units
         if sim.wall_probe is not None:
-            self._create_wall_group(pr.createGroup(WALL_PROFILE))
+            self._create_wall_variables(pr)
 
-    def _create_wall_group(self, wall) -> None:
+    def _create_wall_variables(self, wall) -> None:
         probe = self.sim.wall_probe
-        wall.setncatts(probe.attributes(self.sim.case.fluid_top()))
-        wall.createDimension("time", None)
-        _time_variable(wall)
         for (name, long_name), values in zip(WALL_COORDINATES, (probe.levels, probe.layers), strict=True):
             wall.createDimension(name, len(values))
             coord = wall.createVariable(name, "f8", (name,))
             coord.setncatts({"long_name": long_name, "units": "m", "axis": "Z", "positive": "up"})
             coord[:] = values
+        wall[WALL_LEVEL].setncatts(probe.attributes(self.sim.case.fluid_top()))
         for name, dtype, dim, long_name, units in WALL_SERIES:
             var = wall.createVariable(name, dtype, ("time",) + ((dim,) if dim else ()), zlib=True, complevel=1,
                                       shuffle=True)
@@ -365,12 +362,11 @@ class RunWriter:
                 # a resumed archive written before the fluid count existed goes on without it
                 if name in pr.variables:
                     pr[name][first:last, :] = np.array([getattr(reading, name) for reading in readings])
-        if WALL_PROFILE in pr.groups:
-            wall = pr[WALL_PROFILE]
-            wall["time"][first:last] = np.array([row[0] for row in rows])
+        # a resumed archive written before the wall profile existed goes on without it
+        if WALL_LEVEL in pr.variables:
             series = stack([row[len(ROW_SCALARS) + 1] for row in rows], self.sim.wall_probe)
             for name in WallReadings._fields:
-                wall[name][first:last] = getattr(series, name)
+                pr[name][first:last] = getattr(series, name)
 
     def _mark_complete(self) -> None:
         # the pending attributes commit with the first new snapshot, so that a resume failing in
@@ -706,17 +702,10 @@ def open_probes(run_dir: Path):
     with snapshot_lock(run_dir, exclusive=False):
         with netCDF4.Dataset(Path(run_dir) / PARTICLES) as particles, netCDF4.Dataset(path) as probes:
             records = trusted_probe_records(particles, probes)
-            wall = WALL_PROFILE in probes.groups
         with xr.open_dataset(path, engine="netcdf4", decode_times=False) as ds, \
-                xr.open_dataset(path, engine="netcdf4", decode_times=False, group=STATISTICS) as stats, \
-                (xr.open_dataset(path, engine="netcdf4", decode_times=False, group=WALL_PROFILE) if wall
-                 else contextlib.nullcontext(xr.Dataset())) as walls:
-            # the statistics' and the wall profile's time is the gauges' (an archive written before
-            # the statistics' time existed has none); the wall profile's attributes go on wall_level
-            if wall:
-                walls[WALL_LEVEL].attrs.update(walls.attrs)
-            merged = xr.merge([ds, *(group.drop_vars("time", errors="ignore") for group in (stats, walls))],
-                              combine_attrs="override").load()
+                xr.open_dataset(path, engine="netcdf4", decode_times=False, group=STATISTICS) as stats:
+            # the statistics' time is the gauges' (an archive written before it existed has none)
+            merged = xr.merge([ds, stats.drop_vars("time", errors="ignore")], combine_attrs="override").load()
     yield merged.isel(time=slice(0, records))
 
 

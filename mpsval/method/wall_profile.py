@@ -19,9 +19,9 @@ at x < x_w), GAP = GAP_OVER_L0 l0 and H the initial fluid height above the bed:
   the profile by the trapezoidal rule (N/m and N m/m); in still water of depth H <= height,
   F = rho g H^2/2 and M = rho g H^3/6 up to the gauges' own error.
 - **Shares by height**: in each layer k, z_b + k l0 <= z < z_b + (k + 1) l0 (between gauges k and
-  k + 1), the band's particle count, the share of them with p <= 0 ("p = 0": the pressure solve
-  clamps negative pressures to 0, and the free surface's is 0) and the share flagged free surface;
-  NaN for a layer without band particles.
+  k + 1), the band's particle count, the share of them with p <= 0 ("p = 0": the free surface's
+  pressure is 0, and so are the negative ones that ``clip_negative_pressure``, on by default, clips)
+  and the share flagged free surface; NaN for a layer without band particles.
 - **Run-up jet**: the fluid attached to the wall above the jet level z_j = z_b + ``jet_level``
   (default H), up to the column top z_b + h. The rows z_j + m l0 <= z < z_j + (m + 1) l0 below
   z_b + h each hold a run: the row's fluid particles sorted by d, from the nearest, which must lie
