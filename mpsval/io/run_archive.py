@@ -11,7 +11,9 @@ never loses a completed snapshot.
   keeps that count as it was when its last snapshot was marked complete
   (``mpsval_probe_records_at_last_snapshot``): readers trust the smaller of the two, so a run killed
   inside the probes' sync, whose count can reach the disk before the rows' data, shows no fill
-  values as records.
+  values as records. A case with a ``[wall_profile]`` adds the dims wall_level (the gauges' z) and
+  wall_layer (the layers' mid-heights) and the wall's measures over time and them
+  (mpsval.method.wall_profile), the declaration as attributes of wall_level.
 - ``checkpoints/``: float64 full state (npz) written to a temporary file, fsync'd, renamed.
 - ``case.toml`` (the resolved case; its sha256 is the archives' ``mpsval_case_sha256``),
   ``run.json`` (argv, versions, git commit, status with PID, host and heartbeat), ``mpsval.log``.
@@ -62,7 +64,15 @@ from mpsval.cases import SAMPLING_DESCRIPTION, SAMPLING_RULE
 from mpsval.io.provenance import global_attributes, provenance
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 from mpsval.method.probes import GaugeReadings
-from mpsval.method.series import FLUID_COUNT, GAUGE_SERIES, statistics_variables
+from mpsval.method.series import (
+    FLUID_COUNT,
+    GAUGE_SERIES,
+    WALL_COORDINATES,
+    WALL_LEVEL,
+    WALL_SERIES,
+    statistics_variables,
+)
+from mpsval.method.wall_profile import WallReadings, stack
 
 PARTICLES, PROBES, CASE, RUN, LOG, CHECKPOINTS = ("particles.nc", "probes.nc", "case.toml", "run.json",
                                                  "mpsval.log", "checkpoints")
@@ -251,6 +261,21 @@ class RunWriter:
             var.long_name = long_name
             if units:
                 var.units = units
+        if sim.wall_probe is not None:
+            self._create_wall_variables(pr)
+
+    def _create_wall_variables(self, wall) -> None:
+        probe = self.sim.wall_probe
+        for (name, long_name), values in zip(WALL_COORDINATES, (probe.levels, probe.layers), strict=True):
+            wall.createDimension(name, len(values))
+            coord = wall.createVariable(name, "f8", (name,))
+            coord.setncatts({"long_name": long_name, "units": "m", "axis": "Z", "positive": "up"})
+            coord[:] = values
+        wall[WALL_LEVEL].setncatts(probe.attributes(self.sim.case.fluid_top()))
+        for name, dtype, dim, long_name, units in WALL_SERIES:
+            var = wall.createVariable(name, dtype, ("time",) + ((dim,) if dim else ()), zlib=True, complevel=1,
+                                      shuffle=True)
+            var.setncatts({"long_name": long_name} | ({"units": units} if units else {}))
 
     def snapshot(self, output_time: float) -> None:
         """Writes the current state as the next snapshot, flushes the probes and syncs; a
@@ -274,7 +299,9 @@ class RunWriter:
 
     def _snapshot_bytes(self) -> int:
         """An upper bound of what the next snapshot adds: its fields and probe rows uncompressed."""
-        row = 8 * (len(ROW_SCALARS) + len(GaugeReadings._fields) * len(self.sim.probes.names))
+        probe = self.sim.wall_probe
+        wall = 0 if probe is None else len(probe.levels) + 3 * len(probe.layers) + len(WALL_SERIES) - 4
+        row = 8 * (len(ROW_SCALARS) + len(GaugeReadings._fields) * len(self.sim.probes.names) + wall)
         return self.sim.particles.n * SNAPSHOT_BYTES_PER_PARTICLE + len(self.probe_rows) * row
 
     def _space_needed(self) -> int:
@@ -306,7 +333,8 @@ class RunWriter:
     def probe(self, stats) -> None:
         self.probe_rows.append((stats.time, stats.step, stats.dt, stats.ppe_iterations, stats.ppe_residual,
                                 stats.n_free_surface, int(self.sim.inactive.sum()), stats.kinetic_energy,
-                                stats.potential_energy, stats.wall_work, self.sim.sample_probes()))
+                                stats.potential_energy, stats.wall_work, self.sim.sample_probes(),
+                                self.sim.sample_wall()))
 
     def _flush_probes(self) -> None:
         # Every row since the last complete snapshot is written, also when the probes' complete
@@ -334,6 +362,11 @@ class RunWriter:
                 # a resumed archive written before the fluid count existed goes on without it
                 if name in pr.variables:
                     pr[name][first:last, :] = np.array([getattr(reading, name) for reading in readings])
+        # a resumed archive written before the wall profile existed goes on without it
+        if WALL_LEVEL in pr.variables:
+            series = stack([row[len(ROW_SCALARS) + 1] for row in rows], self.sim.wall_probe)
+            for name in WallReadings._fields:
+                pr[name][first:last] = getattr(series, name)
 
     def _mark_complete(self) -> None:
         # the pending attributes commit with the first new snapshot, so that a resume failing in
