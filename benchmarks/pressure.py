@@ -41,7 +41,12 @@ p/(rho g H), window 0.55-0.80 s:
 - sensor 1 10 ms-smoothed peak within 20 % of the experiment's;
 - means of sensors 1-4 over the window within 15 % of the experiment's;
 - spurious free surface, mean over the snapshots from 0.3 s (every 0.01 s), target <= 0.01;
-- impact instants of sensors 1-3 (first p* > 0.1) within 5 ms of the experiment's.
+- impact instants of sensors 1-3 (first p* > 0.1) within 5 ms of the experiment's;
+- reported, from the wall profile over the window (docs/measures.md): the depth at the wall h/H
+  (``wall_depth``), the wall force F = integral of p dz over rho g h^2/2, summed over the window's
+  steps (``wall_force_ratio``, 1 for a hydrostatic column of the same depth), and the shares of the
+  near-wall band up to H with p <= 0 and flagged free surface (``wall_zero_share``,
+  ``wall_free_surface_share``, weighted by the band's particles).
 The sensor-1 series of each run is kept (``series/``) and ``--plot`` draws every stored preset's
 beside the experiment, raw and 10 ms smoothed, into ``reports/pressure/sensor1.png``.
 
@@ -316,8 +321,32 @@ def run_lobovsky(options, dx: float | None, data_dir) -> dict:
         row.update({f"{key}_experiment": value for key, value in measured.items()})
         if k <= 3:
             row[f"{name}_impact_error"] = simulated[f"{name}_impact"] - measured[f"{name}_impact"]
+    row.update(_wall_figures(result.wall_dataset(), case.rho * 9.81, val.LB_H))
     row["series"] = series
     return row
+
+
+def _wall_figures(wall, rho_g: float, height: float) -> dict:
+    """The wall profile's figures over the Lobovsky window: h/H, the force over rho g h^2/2 at each
+    step, and the band's shares with p <= 0 and flagged free surface up to the initial height."""
+    from mpsval.vv import validation as val
+
+    times = wall["time"].values
+    inside = (times >= val.LB_MEAN_WINDOW[0] / val.LB_SCALE) & (times <= val.LB_MEAN_WINDOW[1] / val.LB_SCALE)
+    depth = wall["wall_depth"].values[inside]
+    force = wall["wall_force"].values[inside]
+    hydrostatic = rho_g * depth**2 / 2.0
+    below = wall["wall_layer"].values <= height
+    counts = wall["wall_band_particles"].values[inside][:, below].astype(float)
+
+    def band_share(name):
+        share = np.nan_to_num(wall[name].values[inside][:, below])
+        return float((share * counts).sum() / counts.sum()) if counts.sum() else math.nan
+
+    return {"wall_depth": float(depth.mean() / height),
+            "wall_force_ratio": float(force[hydrostatic > 0].sum() / hydrostatic[hydrostatic > 0].sum()),
+            "wall_zero_share": band_share("wall_zero_pressure_share"),
+            "wall_free_surface_share": band_share("wall_free_surface_share")}
 
 
 # --- standing wave --------------------------------------------------------------------------------
@@ -368,7 +397,9 @@ CASES: dict[str, tuple[Callable, tuple[Target, ...]]] = {
     "tank": (run_tank, TANK_TARGETS), "drop": (run_drop, DROP_TARGETS), "lobovsky": (run_lobovsky, LOBOVSKY_TARGETS),
     "wave": (run_wave, WAVE_TARGETS), "start": (run_start, ())}
 #: the columns each case prints beside its targets
-REPORTED: dict[str, tuple[str, ...]] = {"start": tuple(f"gradient_ratio_{k}" for k in range(1, FIRST_STEPS + 1))}
+REPORTED: dict[str, tuple[str, ...]] = {
+    "start": tuple(f"gradient_ratio_{k}" for k in range(1, FIRST_STEPS + 1)),
+    "lobovsky": ("wall_depth", "wall_force_ratio", "wall_zero_share", "wall_free_surface_share")}
 
 
 def parse_setting(text: str) -> tuple[str, object]:
