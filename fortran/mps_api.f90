@@ -23,7 +23,7 @@ module mps_api
                            neighbour_count, concentration_gradient
   use mps_gradient_correction, only: correction_matrices, corrected_gradient
   use mps_laplacian_hl, only: hl_pair_weight, hl_coefficient, hl_normalised_coefficient, laplacian_hl
-  use mps_ppe, only: source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
+  use mps_ppe, only: source_density, compression_source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
                      fill_weighted_laplacian_matrix, defined_role_unknown => role_unknown, &
                      defined_role_dirichlet => role_dirichlet, defined_role_excluded => role_excluded
   use mps_boundary, only: ppe_role, ppe_role_counted, collision, neumann_wall_term, neumann_wall_term_weighted, &
@@ -48,7 +48,7 @@ module mps_api
             api_neighbour_count, api_concentration_gradient
   public :: api_gradient_correction_matrices, api_corrected_gradient
   public :: api_hl_coefficient, api_hl_normalised_coefficient, api_laplacian_hl
-  public :: api_ppe_source_density, api_ppe_source_hs, api_count_laplacian_matrix, api_fill_laplacian_matrix, &
+  public :: api_ppe_source_density, api_compression_source_density, api_ppe_source_hs, api_count_laplacian_matrix, api_fill_laplacian_matrix, &
             api_fill_laplacian_matrix_hl
   public :: api_ppe_roles, api_ppe_roles_counted, api_collision, api_neumann_wall_term, api_neumann_wall_term_hl, &
             api_solid_pressure
@@ -355,6 +355,14 @@ contains
     real(c_double), intent(out) :: rhs(n)
     rhs = source_density(nd, n0, rho, dt)
   end subroutine api_ppe_source_density
+  !> The compression side of the Eq. 10 source: rho/dt^2 min(n0 - n*, 0)/n0.
+  subroutine api_compression_source_density(n, nd, n0, rho, dt, rhs)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: n
+    real(c_double), intent(in) :: nd(n), n0, rho, dt
+    real(c_double), intent(out) :: rhs(n)
+    rhs = compression_source_density(nd, n0, rho, dt)
+  end subroutine api_compression_source_density
   !> Higher-order PPE source term of CMPS-HS, as printed (Eq. 26).
   subroutine api_ppe_source_hs(dim, n, pos, u, nnz, offsets, indices, re, n0, rho, dt, rhs, info)
     !f2py threadsafe

@@ -13,7 +13,7 @@ module mps_ppe
 
   integer(i8), parameter, public :: role_unknown = 0_i8, role_dirichlet = 1_i8, role_excluded = 2_i8
 
-  public :: source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, fill_weighted_laplacian_matrix
+  public :: source_density, compression_source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, fill_weighted_laplacian_matrix
 
 contains
 
@@ -23,6 +23,17 @@ contains
     real(dp) :: rhs
     rhs = rho / (dt * dt) * (n0 - nd) / n0
   end function source_density
+
+  !> The compression side of Eq. 10: rho / dt^2 min(n0 - n*_i, 0) / n0 (derived here). A particle
+  !> whose number density is below n0 gets no density-error source: beside a wall after an impact
+  !> the run-up leaves a column whose particles are spread apart, and Eq. 10 gives it a suction
+  !> that the clipping of negative pressure removes only where the solve leaves p < 0, while the
+  !> suction has already lowered the pressure of the particles around it.
+  elemental function compression_source_density(nd, n0, rho, dt) result(rhs)
+    real(dp), intent(in) :: nd, n0, rho, dt
+    real(dp) :: rhs
+    rhs = rho / (dt * dt) * min(n0 - nd, 0.0_dp) / n0
+  end function compression_source_density
 
   !> Higher-order source term as printed (Eq. 26; Eqs. 24-25 for Dn/Dt):
   !> -rho / (n0 dt) sum_j re / r_ij^3 (r_j - r_i) . (u*_j - u*_i) = rho / (n0 dt) (Dn/Dt)_i.

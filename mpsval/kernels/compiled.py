@@ -211,6 +211,12 @@ def ppe_source_density(nd, n0, rho, dt) -> np.ndarray:
     return _calls.per_particle("ppe_source_density", nd, n0=n0, rho=rho, dt=dt)
 
 
+def compression_source_density(nd, n0, rho, dt) -> np.ndarray:
+    """The compression side of Eq. 10, rho/dt^2 min(n0 - n*, 0)/n0: no source where n* < n0 (see
+    mps_ppe)."""
+    return _calls.per_particle("compression_source_density", nd, n0=n0, rho=rho, dt=dt)
+
+
 def ppe_source_hs(pos, u, nbrs: Neighbours, re, n0, rho, dt) -> np.ndarray:
     """Higher-order PPE source of CMPS-HS as printed, rho/(n0 dt) Dn/Dt (Eq. 26)."""
     return _calls.pair_loop("ppe_source_hs", pos, nbrs, re, u=u, n0=n0, rho=rho, dt=dt)

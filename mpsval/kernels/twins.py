@@ -184,6 +184,11 @@ def ppe_source_density(nd, n0, rho, dt) -> np.ndarray:
     return rho / dt**2 * (n0 - nd) / n0
 
 
+def compression_source_density(nd, n0, rho, dt) -> np.ndarray:
+    """rho/dt^2 min(n0 - n*, 0)/n0."""
+    return rho / dt**2 * np.minimum(n0 - nd, 0.0) / n0
+
+
 def ppe_source_hs(pos, u, nbrs: Neighbours, re, n0, rho, dt) -> np.ndarray:
     """-rho/(n0 dt) sum_j re/r_ij^3 (x_ij u_ij + y_ij v_ij) (Eq. 26, as printed)."""
     i, j, rij, r = _pairs(pos, nbrs, re)

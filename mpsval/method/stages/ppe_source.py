@@ -77,6 +77,11 @@ class PPESource(Concern):
         term), ``role`` the free-surface criterion's roles."""
         raise NotImplementedError
 
+    def virtual_density_gain(self, number_density: np.ndarray, virtual: np.ndarray, dt: float) -> np.ndarray:
+        """What the density-error term gains where ``virtual`` (the virtual particles' V_i) completes
+        ``number_density``: its weight times rho/dt^2 (-V_i/n0), the term being linear in n."""
+        return -self.density_error_weight * self.fluid.rho / dt**2 * virtual / self.lattice.n0_n
+
     def compressibility_shift(self, dt: float, first_step: bool) -> float:
         """rho alpha / dt^2, the shift of the PPE's diagonal (0 in the first step of the rate form)."""
         if first_step and self.options.compressibility_form == "rate":
@@ -129,13 +134,30 @@ class HigherOrderSource(PPESource):
                         "where the density-error term acts: every particle, or the interior, whose support the free "
                         "surface does not truncate (neither a free-surface particle nor an unknown with one within "
                         "re_n): there n0 - n* is a density error and not a missing neighbourhood",
-                        choices=("all", "interior")),)
+                        choices=("all", "interior")),
+                Setting("density_error_side", "both",
+                        "which density errors the term corrects: both (Eq. 10) or compression alone (n* > n0; a "
+                        "spread-out region gets no suction)", choices=("both", "compression")),)
     #: s in s rho/(n0 dt) Dn/Dt
     sign: float
 
     @property
     def density_error_weight(self) -> float:
         return self.options.density_error_weight
+
+    def density_error(self, number_density: np.ndarray, dt: float) -> np.ndarray:
+        """The density-error term before its weight: Eq. 10, or its compression side."""
+        kernel = fk.compression_source_density if self.options.density_error_side == "compression" else \
+            fk.ppe_source_density
+        return kernel(number_density, self.lattice.n0_n, self.fluid.rho, dt)
+
+    def virtual_density_gain(self, number_density, virtual, dt):
+        """With the compression side alone the term is not linear in n: the gain is the term's change
+        when the virtual particles complete n."""
+        if self.options.density_error_side == "both":
+            return super().virtual_density_gain(number_density, virtual, dt)
+        return self.density_error_weight * (self.density_error(number_density + virtual, dt)
+                                            - self.density_error(number_density, dt))
 
     def rate(self, pos, vel, nbrs: fk.Neighbours) -> np.ndarray:
         """Dn/Dt of Eq. 25 within re_n."""
@@ -150,7 +172,7 @@ class HigherOrderSource(PPESource):
         weight = self.options.density_error_weight
         if weight == 0.0:
             return higher_order
-        density_error = fk.ppe_source_density(number_density, self.lattice.n0_n, self.fluid.rho, dt)
+        density_error = self.density_error(number_density, dt)
         if self.options.density_error_support == "interior":
             # a free-surface particle's support and its first interior layer's are cut by the void:
             # on a still lattice the layer below a flat surface has n* = 0.992 n0 at re = 2.1 l0

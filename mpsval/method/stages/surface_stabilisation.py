@@ -75,11 +75,9 @@ class VirtualParticles(SpacePotential, value="virtual-particles"):
         return (role == ROLE_DIRICHLET) & (kind == KIND_FLUID)
 
     def add_virtual_source(self, total, surface, number_density, dt, source):
-        """The density-error terms are linear in n, so the gain is their weight times
-        rho/dt^2 (-V_i/n0)."""
+        """The density-error terms with n*_i + V_i in place of n*_i (PPESource.virtual_density_gain)."""
         if surface.any():
-            virtual = self.virtual_density(surface, number_density)
-            total += -source.density_error_weight * self.fluid.rho / dt**2 * virtual / self.lattice.n0_n
+            total += source.virtual_density_gain(number_density, self.virtual_density(surface, number_density), dt)
 
     def complete_matrix(self, matrix, role, pos, surface, nbrs, laplacian):
         if surface.any():
