@@ -38,3 +38,7 @@ run 0.01 "$NEW" --set compressibility_mach=0
 run 0.02 "cmps-hs $NEW"
 run 0.02 "cmps-hs $NEW" --set density_error_weight=0
 run 0.005 "cmps-hs $NEW" --set density_error_weight=0
+# the density-error term on the compression side alone
+run 0.01 "cmps-hs $NEW" --set density_error_side=compression
+run 0.005 "$NEW"
+run 0.005 "$NEW" --set density_error_side=compression
