@@ -51,10 +51,22 @@ beside the experiment, raw and 10 ms smoothed, into ``reports/pressure/sensor1.p
 amplitude, target within 2 %; the amplitude kept over four periods, target >= 0.9; the largest
 |E/E0 - 1| over the outputs, target <= 0.1; the largest kinetic energy over E0, reported.
 
+``jet``: the built-in ``plane-jet`` (a slug of thickness b = 0.1 m and length 10 b at U = 1 m/s
+striking a plate normally, no gravity; free-streamline theory in mpsval/vv/plane_jet.py) at
+dx = b/20, to the end of its quasi-steady window (3 to 8 b/U after the impact; the figures and the
+window in the module's docstring):
+- wall force: the window mean of the plate's wall-particle pressures integrated along it, target
+  within 3 % of rho U^2 b;
+- stagnation pressure: the window mean of the gauge on the axis, target within 10 % of rho U^2/2;
+- reported: their relative errors, the momentum force (the rate of change of the fluid's normal
+  momentum over the window) against rho U^2 b, the rms of F(t) about its mean over rho U^2 b, the face
+  particles' axis pressure against rho U^2/2, the rms of the window-mean profile against free-streamline
+  theory within |x| <= 2 b over rho U^2/2, and the fluid particles out of the domain.
+
 Speed: wall seconds and microseconds per particle-step of each run (one thread unless
 OMP_NUM_THREADS says otherwise; the machine is shared, so compare within one run).
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/pressure.py [--case tank drop lobovsky wave]
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/pressure.py [--case tank drop lobovsky wave jet]
         [--presets cmps-hs ...] [--set compressibility=1e-6 ...] [--dx DX] [--plot] [--out reports/bench]
 
 Rows are merged into ``pressure_<case>.csv`` by (preset, options, dx): a run of some presets
@@ -108,13 +120,13 @@ def _spurious(snapshot, fluid, re_n, active=None) -> float:
                                          re_n)["fraction"]
 
 
-def _simulate(case, options, dx, t_end):
+def _simulate(case, options, dx, t_end, progress=None):
     from mpsval.method.simulate import simulate
     from mpsval.method.step import SimulationError
 
     start = time.perf_counter()
     try:
-        result = simulate(case, options, dx=dx, t_end=t_end)
+        result = simulate(case, options, dx=dx, t_end=t_end, progress=progress)
     except SimulationError as failure:
         return None, {"error": str(failure), "seconds": time.perf_counter() - start}
     seconds = time.perf_counter() - start
@@ -362,13 +374,39 @@ def run_wave(options, dx: float | None, _data_dir) -> dict:
             "kinetic_max": float(kinetic.max() / energy0)}
 
 
+# --- plane jet ------------------------------------------------------------------------------------
+
+JET_TARGETS = (
+    Target("wall_force", "wall force", "frac", 0.03, "momentum_flux"),
+    Target("stagnation_pressure", "stagnation p", "frac", 0.10, "stagnation_exact"),
+)
+
+
+def run_jet(options, dx: float | None, _data_dir) -> dict:
+    from mpsval.cases.builtin import builtin_case
+    from mpsval.vv import plane_jet
+
+    case = builtin_case("plane-jet")
+    jet = plane_jet.jet_of_case(case)
+    dx = case.dx if dx is None else dx
+    recorder = plane_jet.JetRecorder.for_run(case, options, dx)
+    result, row = _simulate(case, options, dx, jet.window()[1], progress=recorder)
+    row.update({"dx": dx, "width_over_dx": jet.width / dx})
+    if result is None:
+        return row
+    return {**row, **plane_jet.jet_figures(jet, recorder, result.probe(case.gauges[0].name).values, dx)}
+
+
 # --- driver ----------------------------------------------------------------------------------------
 
 CASES: dict[str, tuple[Callable, tuple[Target, ...]]] = {
     "tank": (run_tank, TANK_TARGETS), "drop": (run_drop, DROP_TARGETS), "lobovsky": (run_lobovsky, LOBOVSKY_TARGETS),
-    "wave": (run_wave, WAVE_TARGETS), "start": (run_start, ())}
+    "wave": (run_wave, WAVE_TARGETS), "jet": (run_jet, JET_TARGETS), "start": (run_start, ())}
 #: the columns each case prints beside its targets
-REPORTED: dict[str, tuple[str, ...]] = {"start": tuple(f"gradient_ratio_{k}" for k in range(1, FIRST_STEPS + 1))}
+REPORTED: dict[str, tuple[str, ...]] = {
+    "start": tuple(f"gradient_ratio_{k}" for k in range(1, FIRST_STEPS + 1)),
+    "jet": ("wall_force_error", "momentum_force_error", "wall_force_fluctuation", "stagnation_pressure_error",
+            "stagnation_wall_error", "profile_rms", "left_domain")}
 
 
 def parse_setting(text: str) -> tuple[str, object]:

@@ -230,3 +230,23 @@ def trapped_air_area(x, z, spacing: float, box: tuple[float, float, float, float
     open_air = np.union1d(label[0, :], label[:, -1])
     trapped = dry & ~np.isin(label, open_air[open_air > 0])
     return float(np.count_nonzero(trapped) * cell * cell)
+
+
+def wall_face(pos, wall, axis: int, level: float, span: tuple[float, float], spacing: float) -> np.ndarray:
+    """Indices of the particles flagged ``wall`` (a boolean array over ``pos``) on one straight face of a
+    solid: those whose coordinate ``axis`` is ``level`` (the row of wall particles half a spacing inside
+    the face, within spacing/4) and whose other coordinate lies in ``span`` = (low, high), ordered along
+    the face. Each stands for one ``spacing`` of the face (:func:`wall_force`)."""
+    pos = np.asarray(pos, dtype=np.float64)
+    along = pos[:, 1 - axis]
+    on_face = (np.asarray(wall, dtype=bool) & (np.abs(pos[:, axis] - level) < 0.25 * spacing)
+               & (along > span[0]) & (along < span[1]))
+    indices = np.flatnonzero(on_face)
+    return indices[np.argsort(along[indices], kind="stable")]
+
+
+def wall_force(p_face, spacing: float) -> float:
+    """The force per unit width on a face, spacing times the sum of the pressures of its wall particles
+    (:func:`wall_face`): the midpoint rule of the integral of p along the face, exact for a pressure
+    linear along it (rho g H^2/2 on the side wall of a still tank)."""
+    return spacing * float(np.sum(p_face))
