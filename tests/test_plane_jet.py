@@ -126,9 +126,9 @@ def coarse_jet():
     case = builtin_case("plane-jet")
     dx = 0.01  # b/10
     options = method_options("cmps-hs")
-    recorder = JetRecorder.for_run(case, options, dx)
-    result = simulate(case, options, dx=dx, progress=recorder)
-    return jet_figures(jet_of_case(case), recorder, result.probe("stagnation").values, dx)
+    jet, recorder = jet_of_case(case), JetRecorder.for_run(case, options, dx)
+    result = simulate(case, options, dx=dx, t_end=jet.window()[1], progress=recorder)
+    return jet_figures(jet, recorder, result.probe("stagnation").values, dx)
 
 
 def test_coarse_jet_loses_the_slugs_momentum_at_the_momentum_flux(coarse_jet):
