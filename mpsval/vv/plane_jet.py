@@ -39,8 +39,8 @@ The window of a run (:meth:`PlaneJet.window`): a slug of length L whose front st
 the plate, moving at U, strikes it at t0 = g/U. The flow near the plate is taken as the steady jet
 from t0 + 3 b/U, when the fluid that lay within 2 b of the plate at the impact (where the impact, not
 the steady jet, set its motion) has reached the plate and gone b along it, beyond most of the force,
-until t0 + (L - 2 b)/U, when the slug's tail reaches the height 2 b above the plate, within which the
-steady jet slows by more than 2 %. These times come from the geometry alone.
+until t0 + (L - 2 b)/U, when the slug's tail reaches the height 2 b above the plate, below which the
+steady jet has slowed by 1.7 % and more. These times come from the geometry alone.
 
 The measurement (:class:`JetRecorder`, :func:`jet_figures`), every step of the run:
 
@@ -51,7 +51,8 @@ The measurement (:class:`JetRecorder`, :func:`jet_figures`), every step of the r
   (P(t1) - P(t0))/(t1 - t0): the force the solids exert on the fluid, whatever the method's form of
   that force (pairs with the wall particles or the wall's Neumann condition, collisions, viscosity);
   with no gravity nothing else changes the momentum of a method that conserves it (the pair forms of
-  cmps-corrected), so it also checks the case: the slug brings rho U^2 b;
+  cmps-corrected), so it checks the case (the slug brings rho U^2 b) more than the method: such a
+  method meets it whatever its wall pressure, which is why the target is on the wall force;
 - the stagnation pressure: the window mean of the gauge on the axis at the plate (the mean-within-radius
   rule of mpsval.method.probes), and beside it the mean of the two face particles nearest the axis;
 - the profile: the window mean of each face particle's pressure set against p(x) within |x| <= 2 b,
