@@ -300,7 +300,7 @@ class RunWriter:
     def _snapshot_bytes(self) -> int:
         """An upper bound of what the next snapshot adds: its fields and probe rows uncompressed."""
         probe = self.sim.wall_probe
-        wall = 0 if probe is None else len(probe.levels) + 3 * len(probe.layers) + len(WALL_SERIES) - 4
+        wall = 0 if probe is None else sum(int(np.prod(probe.shape_of(dim))) for _, _, dim, _, _ in WALL_SERIES)
         row = 8 * (len(ROW_SCALARS) + len(GaugeReadings._fields) * len(self.sim.probes.names) + wall)
         return self.sim.particles.n * SNAPSHOT_BYTES_PER_PARTICLE + len(self.probe_rows) * row
 

@@ -21,7 +21,7 @@ def status_line(run_dir: Path, record: dict) -> str:
 
 
 def _wall_lines(pr) -> list[str]:
-    """The wall profile's extremes (probes.nc's group WALL_PROFILE, mpsval.method.wall_profile)."""
+    """The wall profile's extremes (probes.nc's wall_* variables, mpsval.method.wall_profile)."""
     wall, t = pr["wall_level"], pr["time"].values
     lines = [f"wall profile    x = {wall.attrs['wall_x']:g} m, {wall.size} gauges from z = {float(wall[0]):g} to "
              f"{float(wall[-1]):g} m"]

@@ -43,6 +43,7 @@ import numpy as np
 
 from mpsval.cases import WallProfile
 from mpsval.method.probes import mean_within_radius
+from mpsval.method.series import WALL_LAYER, WALL_LEVEL, WALL_SERIES
 
 #: the widest step between neighbours, over l0, that keeps a column or a row attached
 GAP_OVER_L0 = 2.0
@@ -97,6 +98,11 @@ class WallProbe:
         """The mid-height of each layer between successive gauges, m."""
         return 0.5 * (self.levels[1:] + self.levels[:-1])
 
+    def shape_of(self, dimension: str | None) -> tuple[int, ...]:
+        """The shape of one step's value of a measure over ``dimension`` (a WALL_SERIES entry's: the
+        gauges, the layers, or None for a scalar)."""
+        return {WALL_LEVEL: (len(self.levels),), WALL_LAYER: (len(self.levels) - 1,), None: ()}[dimension]
+
     def attributes(self, fluid_top: float) -> dict:
         """The declaration as netCDF attributes (lengths in m), with the initial fluid height above
         the bed, ``fluid_top`` the initial fluid's top z."""
@@ -149,9 +155,7 @@ class WallProbe:
 def stack(readings: list[WallReadings], probe: WallProbe) -> WallReadings:
     """Readings of successive steps as one WallReadings of arrays with time first (explicit shapes:
     a run may hold no step)."""
-    steps, levels, layers = len(readings), len(probe.levels), len(probe.layers)
-    shapes = {"wall_pressure": (levels,), "wall_band_particles": (layers,), "wall_zero_pressure_share": (layers,),
-              "wall_free_surface_share": (layers,)}
-    return WallReadings(*(np.array([getattr(r, name) for r in readings], dtype=np.int64 if name ==
-                                   "wall_band_particles" else np.float64).reshape(steps, *shapes.get(name, ()))
-                          for name in WallReadings._fields))
+    series = {name: np.array([getattr(r, name) for r in readings], dtype=dtype).reshape(len(readings),
+                                                                                      *probe.shape_of(dimension))
+              for name, dtype, dimension, _, _ in WALL_SERIES}
+    return WallReadings(**series)
