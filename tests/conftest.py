@@ -1,3 +1,5 @@
+import itertools
+import math
 import os
 
 import numpy as np
@@ -13,6 +15,14 @@ def perturbed_lattice(dim: int, per_side: int, jitter: float, seed: int, l0: flo
     pos = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
     rng = np.random.default_rng(seed)
     return np.ascontiguousarray(pos + rng.uniform(-jitter * l0, jitter * l0, size=pos.shape))
+
+
+def lattice_points(dim: int, re_over_l0: float) -> tuple[np.ndarray, np.ndarray]:
+    """Integer offsets k with 0 < |k| < re/l0 and their lengths (l0 = 1), independently of the kernels."""
+    span = range(-math.ceil(re_over_l0), math.ceil(re_over_l0) + 1)
+    k = np.array([o for o in itertools.product(span, repeat=dim) if any(o)], dtype=float)
+    r = np.linalg.norm(k, axis=1)
+    return k[r < re_over_l0], r[r < re_over_l0]
 
 
 @pytest.fixture(params=[2, 3], ids=["2d", "3d"])

@@ -115,6 +115,99 @@ MALFORMED = {
 }
 
 
+VALID_3D = textwrap.dedent("""
+    name = "box3"
+    dim = 3
+    dx = 0.02
+    t_end = 0.1
+    [tank]
+    width = 0.4
+    breadth = 0.2
+    height = 0.4
+    [[fluid]]
+    type = "box"
+    x0 = 0.0
+    y0 = 0.0
+    z0 = 0.0
+    x1 = 0.2
+    y1 = 0.2
+    z1 = 0.2
+    [[gauge]]
+    name = "bottom"
+    position = [0.1, 0.1, 0.0]
+""")
+
+
+def edit_3d(old: str, new: str) -> str:
+    assert old in VALID_3D
+    return VALID_3D.replace(old, new)
+
+
+BOX = 'type = "box"\nx0 = 0.0\ny0 = 0.0\nz0 = 0.0\nx1 = 0.2\ny1 = 0.2\nz1 = 0.2'
+
+MALFORMED.update({
+    "a 2-D pair as a 3-D gauge position": (edit_3d("position = [0.1, 0.1, 0.0]", "position = [0.1, 0.0]"),
+                                           "gauge[0].position must be a list of 3 numbers [x, y, z] (the case is 3-D"),
+    "a 2-D gravity in a 3-D case": (edit_3d("dim = 3", "dim = 3\ngravity = [0.0, -9.81]"),
+                                    "gravity must be a list of 3 numbers [gx, gy, gz] (the case is 3-D (dim = 3))"),
+    "a rectangle in a 3-D case": (edit_3d(BOX, RECTANGLE),
+                                  "fluid[0].type = 'rectangle' ('rectangle' is a 2-D shape); allowed in a 3-D case "
+                                  "(dim = 3): box"),
+    "a box in a 2-D case": (edit(RECTANGLE, BOX), "fluid[0].type = 'box' ('box' is a 3-D shape); allowed: rectangle"),
+    "a 3-D tank without breadth": (edit_3d("breadth = 0.2\n", ""), "tank.breadth is required in a 3-D case"),
+    "a breadth in a 2-D tank": (edit("width = 0.4", "width = 0.4\nbreadth = 0.2"),
+                                "tank.breadth is not allowed in a 2-D case (dim = 2)"),
+    "dim of 4": (edit_3d("dim = 3", "dim = 4"), "dim = 4; allowed: 2 (the x-z plane) or 3 (x, y, z)"),
+    "dim as a string": (edit_3d("dim = 3", 'dim = "3"'), "dim = '3'; allowed: 2"),
+    "inverted box": (edit_3d("y1 = 0.2", "y1 = -0.1"), "fluid[0] must have x1 > x0, y1 > y0 and z1 > z0"),
+    "box outside the 3-D tank": (edit_3d("y1 = 0.2", "y1 = 0.3"),
+                                 "fluid[0] spans [0, 0.2] x [0, 0.3] x [0, 0.2] m, outside the tank "
+                                 "[0, 0.4] x [0, 0.2] x [0, 0.4] m"),
+    "3-D gauge outside the domain": (edit_3d("position = [0.1, 0.1, 0.0]", "position = [0.1, 5.0, 0.0]"),
+                                     "gauge 'bottom' at (0.1, 5, 0) lies outside the domain"),
+    "a 2-D domain in a 3-D case": (edit_3d("dim = 3", "dim = 3\ndomain = [-1.0, -1.0, 1.0, 1.0]"),
+                                   "domain must be a list of 6 numbers [xmin, ymin, zmin, xmax, ymax, zmax]"),
+    "an inverted 3-D domain": (edit_3d("dim = 3", "dim = 3\ndomain = [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0]"),
+                               "must be [xmin, ymin, zmin, xmax, ymax, zmax] with xmax > xmin and ymax > ymin and "
+                               "zmax > zmin"),
+    "a 2 x 2 velocity gradient in a 3-D case": (VALID_3D + "[initial_velocity]\n"
+                                                           "gradient = [[0.0, 1.0], [1.0, 0.0]]\n",
+                                                "initial_velocity.gradient must be a 3 x 3 list of numbers"),
+    "a wall profile in a 3-D case": (VALID_3D + '[wall_profile]\nx = 0.0\nfluid_side = "+x"\n',
+                                     "wall_profile is not allowed in a 3-D case"),
+    "a 2-D piston direction in a 3-D case": (
+        VALID_3D + '[[wall]]\ntype = "box"\nx0 = 0.3\ny0 = 0.0\nz0 = 0.0\nx1 = 0.34\ny1 = 0.2\nz1 = 0.3\n'
+                   '[wall.motion]\ntype = "piston"\nstroke = 0.05\nduration = 1.0\ndirection = [-1.0, 0.0]\n',
+        "wall[0].motion.direction must be a list of 3 numbers [nx, ny, nz]"),
+    "a 3-D block thinner than dx": (edit_3d("y1 = 0.2", "y1 = 0.005"),
+                                    "fluid[0] holds no particle at dx = 0.02 (it must be at least dx across along each "
+                                    "axis)"),
+})
+
+
+def test_valid_3d_case_parses_and_round_trips(tmp_path):
+    case = parse_case(tomllib.loads(VALID_3D))
+    assert case.dim == 3 and case.gravity == (0.0, 0.0, -9.81) and case.tank.breadth == 0.2
+    assert case.velocity_gradient == ((0.0,) * 3,) * 3 and case.velocity_offset == (0.0,) * 3
+    # the default domain: the tank's interior widened by a quarter of its extent along each axis
+    assert case.domain_bounds() == pytest.approx((-0.1, -0.05, -0.1, 0.5, 0.25, 0.5))
+    path = tmp_path / "again.toml"
+    path.write_text(case_to_toml(case))
+    assert load_case(path) == case
+
+
+def test_a_case_built_in_python_refuses_parts_of_another_dimension():
+    # catches: a 3-D case quietly holding a 2-D gravity or gauge (the solver would slice or broadcast it)
+    from mpsval.cases import Case, Gauge
+    from mpsval.cases.geometry import Box, Rectangle
+    box = Box(0.0, 0.0, 0.0, 0.1, 0.1, 0.1)
+    with pytest.raises(ValueError, match=r"is 3-D .* gravity \(2 components\), gauge 'g' \(2 components\)"):
+        Case("x", "", (box,), 0.01, 1.0, gravity=(0.0, -9.81), gauges=(Gauge("g", (0.0, 0.0)),))
+    with pytest.raises(ValueError, match=r"is 2-D .* Box \(3-D\)"):
+        Case("x", "", (Rectangle(0.0, 0.0, 0.1, 0.1), box), 0.01, 1.0)
+    assert Case("x", "", (box,), 0.01, 1.0).gravity == (0.0, 0.0, -9.81)
+
+
 def test_valid_case_parses_and_round_trips(tmp_path):
     path = tmp_path / "box.toml"
     path.write_text(VALID)

@@ -1,4 +1,5 @@
-"""Cases: geometry, fluid, gravity, initial velocity, gauges, wall profile, wall motion and run length (2-D).
+"""Cases: geometry, fluid, gravity, initial velocity, gauges, wall profile, wall motion and run length, in
+2-D (the x-z plane) or 3-D (x, y, z), z vertical.
 
 A :class:`Case` holds only plain values, so that a case file (TOML) maps onto it one to one.
 Built-in cases are in :mod:`mpsval.cases.builtin`.
@@ -13,6 +14,10 @@ import numpy as np
 from mpsval.cases.geometry import Particles, Shape, Tank, build_particles
 from mpsval.cases.motion import Motion
 
+#: the names of the coordinates and of the velocity components, by the case's dimension (z vertical)
+AXES = {2: ("x", "z"), 3: ("x", "y", "z")}
+VELOCITY_COMPONENTS = {2: ("u", "w"), 3: ("u", "v", "w")}
+
 #: what to do with a fluid particle that leaves the domain
 ON_LEAVE = ("stop", "deactivate")
 
@@ -25,11 +30,11 @@ SAMPLING_DESCRIPTION = ("mean pressure of the wall and fluid particles within ra
 
 @dataclass(frozen=True)
 class Gauge:
-    """A pressure gauge at ``position`` (x, z), sampled with the rule of mpsval.probes within
+    """A pressure gauge at ``position`` (x, z) or (x, y, z), sampled with the rule of mpsval.probes within
     ``radius_over_l0`` particle spacings."""
 
     name: str
-    position: tuple[float, float]
+    position: tuple[float, ...]
     radius_over_l0: float = 2.0
 
 
@@ -58,9 +63,17 @@ class WallProfile:
         return 1.0 if self.fluid_side == "+x" else -1.0
 
 
+def standard_gravity(dim: int) -> tuple[float, ...]:
+    """g = 9.81 m/s^2 along -z."""
+    return (0.0,) * (dim - 1) + (-9.81,)
+
+
 @dataclass(frozen=True)
 class Case:
-    """A 2-D free-surface case. Lengths in m, times in s, SI units throughout."""
+    """A free-surface case in 2-D or 3-D: its dimension is that of its shapes (:attr:`dim`), and every
+    vector of it has that many components (gravity, the initial velocity, the gauges' positions, the
+    domain's corners); gravity and the initial velocity default to g along -z and rest in that
+    dimension. Lengths in m, times in s, SI units throughout."""
 
     name: str
     description: str
@@ -71,17 +84,18 @@ class Case:
     walls: tuple[Shape, ...] = ()
     #: the prescribed motion of each wall block (mpsval.cases.motion), None for a fixed one; () = all fixed
     wall_motion: tuple[Motion | None, ...] = ()
-    gravity: tuple[float, float] = (0.0, -9.81)
+    #: None: standard_gravity
+    gravity: tuple[float, ...] | None = None
     rho: float = 1000.0
     nu: float = 1.0e-6
-    #: initial fluid velocity u = A x + b
-    velocity_gradient: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
-    velocity_offset: tuple[float, float] = (0.0, 0.0)
+    #: initial fluid velocity u = A x + b (None: 0)
+    velocity_gradient: tuple[tuple[float, ...], ...] | None = None
+    velocity_offset: tuple[float, ...] | None = None
     gauges: tuple[Gauge, ...] = ()
     output_interval: float = 0.01
-    #: region the particles may occupy (xmin, zmin, xmax, zmax); None = the geometry's bounds
-    #: with a margin of a quarter of its size
-    domain: tuple[float, float, float, float] | None = None
+    #: region the particles may occupy (xmin, zmin, xmax, zmax), or (xmin, ymin, zmin, xmax, ymax, zmax)
+    #: in 3-D; None = the geometry's bounds with a margin of a quarter of its size
+    domain: tuple[float, ...] | None = None
     references: str = ""
     notes: str = ""
     #: method preset and per-field option overrides used when the run does not name others
@@ -92,32 +106,69 @@ class Case:
     #: the impacted wall whose pressure profile, depth, force and run-up jet the run records
     wall_profile: WallProfile | None = None
 
+    def __post_init__(self):
+        dim = self.dim
+        defaults = {"gravity": standard_gravity(dim), "velocity_gradient": ((0.0,) * dim,) * dim,
+                    "velocity_offset": (0.0,) * dim}
+        for name, value in defaults.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        shapes = self.fluid + self.walls + ((self.tank,) if self.tank is not None else ())
+        lengths = {"gravity": len(self.gravity), "velocity_offset": len(self.velocity_offset),
+                   "velocity_gradient": len(self.velocity_gradient),
+                   **{f"velocity_gradient[{k}]": len(row) for k, row in enumerate(self.velocity_gradient)},
+                   **{f"gauge {g.name!r}": len(g.position) for g in self.gauges}}
+        mismatched = [f"{type(shape).__name__} ({shape.dim}-D)" for shape in shapes if shape.dim != dim]
+        mismatched += [f"{name} ({length} components)" for name, length in lengths.items() if length != dim]
+        if self.domain is not None and len(self.domain) != 2 * dim:
+            mismatched.append(f"domain ({len(self.domain)} bounds)")
+        if self.wall_profile is not None and dim != 2:
+            mismatched.append("wall_profile (2-D only)")
+        if mismatched:
+            raise ValueError(f"case {self.name!r} is {dim}-D (its first fluid block's dimension) but holds "
+                             + ", ".join(mismatched))
+
+    @property
+    def dim(self) -> int:
+        """2 or 3: the dimension of the case's first fluid block, which every other part shares."""
+        return self.fluid[0].dim
+
     def fluid_top(self) -> float:
         """The highest z of the fluid at the start (m)."""
-        return max(shape.bounds()[3] for shape in self.fluid)
+        return max(shape.bounds()[-1] for shape in self.fluid)
 
     def motion_of(self, k: int) -> Motion | None:
         """The motion of wall block k (None: fixed)."""
         return self.wall_motion[k] if k < len(self.wall_motion) else None
 
-    def geometry_bounds(self) -> tuple[float, float, float, float]:
+    def geometry_bounds(self) -> tuple[float, ...]:
+        """The bounds of the tank and every block, as a shape's ``bounds()``."""
+        dim = self.dim
         boxes = [shape.bounds() for shape in self.fluid + self.walls]
         if self.tank is not None:
-            boxes.append((0.0, 0.0, self.tank.width, self.tank.height))
-        lo = np.min([b[:2] for b in boxes], axis=0)
-        hi = np.max([b[2:] for b in boxes], axis=0)
-        return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+            boxes.append(self.tank.interior())
+        lo = np.min([b[:dim] for b in boxes], axis=0)
+        hi = np.max([b[dim:] for b in boxes], axis=0)
+        return tuple(float(v) for v in lo) + tuple(float(v) for v in hi)
 
-    def domain_bounds(self) -> tuple[float, float, float, float]:
+    def domain_bounds(self) -> tuple[float, ...]:
         if self.domain is not None:
             return self.domain
-        x0, z0, x1, z1 = self.geometry_bounds()
-        mx, mz = 0.25 * (x1 - x0), 0.25 * (z1 - z0)
-        return x0 - mx, z0 - mz, x1 + mx, z1 + mz
+        bounds = self.geometry_bounds()
+        lo, hi = bounds[: self.dim], bounds[self.dim:]
+        margin = [0.25 * (b - a) for a, b in zip(lo, hi, strict=True)]
+        return (tuple(a - m for a, m in zip(lo, margin, strict=True))
+                + tuple(b + m for b, m in zip(hi, margin, strict=True)))
 
-    def initial_velocity(self, x: np.ndarray, z: np.ndarray):
-        (a, b), (c, d) = self.velocity_gradient
-        return a * x + b * z + self.velocity_offset[0], c * x + d * z + self.velocity_offset[1]
+    def initial_velocity(self, *coordinates: np.ndarray) -> tuple[np.ndarray, ...]:
+        """u = A r + b at the points of the coordinate arrays (x, z) or (x, y, z)."""
+        components = []
+        for row, offset in zip(self.velocity_gradient, self.velocity_offset, strict=True):
+            total = row[0] * coordinates[0]
+            for a, coordinate in zip(row[1:], coordinates[1:], strict=True):
+                total = total + a * coordinate
+            components.append(total + offset)
+        return tuple(components)
 
 
 def moving_walls(case: Case) -> tuple[Motion, ...]:

@@ -1,4 +1,9 @@
-"""The particle state and the geometry builders (2-D lattice of spacing l0).
+"""The particle state and the geometry builders (square or cubic lattice of spacing l0).
+
+A shape's ``dim`` is that of the case it belongs to: rectangles, polygons and cosine surfaces
+are 2-D, in the (x, z) plane; boxes are 3-D, in (x, y, z). Its ``bounds()`` are its lower
+corner's coordinates followed by its upper corner's, (x0, z0, x1, z1) or (x0, y0, z0, x1, y1, z1):
+the last is always the top.
 
 Particles are stored fluid first, then wall, then dummy: kinds never change during a run, so
 every "fluid + wall" operation works on a leading slice without copying.
@@ -8,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from scipy import ndimage
@@ -73,6 +79,7 @@ class Rectangle:
     z0: float
     x1: float
     z1: float
+    dim: ClassVar[int] = 2
 
     def contains(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         return (x >= self.x0) & (x <= self.x1) & (z >= self.z0) & (z <= self.z1)
@@ -86,6 +93,7 @@ class Polygon:
     """Simple polygon given by its vertices (x, z), in either orientation."""
 
     vertices: tuple[tuple[float, float], ...]
+    dim: ClassVar[int] = 2
 
     def contains(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         # even-odd rule: count edge crossings of a ray towards +x
@@ -121,6 +129,7 @@ class CosineSurface:
     level: float
     amplitude: float
     wavelength: float
+    dim: ClassVar[int] = 2
 
     def surface(self, x: np.ndarray) -> np.ndarray:
         return self.level + self.amplitude * np.cos(2.0 * math.pi * (x - self.x0) / self.wavelength)
@@ -132,23 +141,62 @@ class CosineSurface:
         return self.x0, self.z0, self.x1, self.level + self.amplitude
 
 
+@dataclass(frozen=True)
+class Box:
+    """Axis-aligned box [x0, x1] x [y0, y1] x [z0, z1] (3-D)."""
+
+    x0: float
+    y0: float
+    z0: float
+    x1: float
+    y1: float
+    z1: float
+    dim: ClassVar[int] = 3
+
+    def contains(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        return ((x >= self.x0) & (x <= self.x1) & (y >= self.y0) & (y <= self.y1)
+                & (z >= self.z0) & (z <= self.z1))
+
+    def bounds(self) -> tuple[float, float, float, float, float, float]:
+        return self.x0, self.y0, self.z0, self.x1, self.y1, self.z1
+
+
 #: the shapes a fluid or wall block may take
-Shape = Rectangle | Polygon | CosineSurface
+Shape = Rectangle | Polygon | CosineSurface | Box
 
 
 @dataclass(frozen=True)
 class Tank:
-    """Open-top rectangular tank: interior [0, width] x [0, height], walls on both sides and
+    """Open-top rectangular tank: interior [0, width] x [0, height] in 2-D, or
+    [0, width] x [0, breadth] x [0, height] in 3-D (``breadth`` given), walls on every side and
     the bottom."""
 
     width: float
     height: float
+    #: the interior's extent along y; None for a 2-D tank
+    breadth: float | None = None
 
-    def solid(self) -> tuple[Rectangle, ...]:
+    @property
+    def dim(self) -> int:
+        return 2 if self.breadth is None else 3
+
+    def interior(self) -> tuple[float, ...]:
+        """The interior's bounds, as a shape's ``bounds()``."""
+        if self.breadth is None:
+            return 0.0, 0.0, self.width, self.height
+        return 0.0, 0.0, 0.0, self.width, self.breadth, self.height
+
+    def solid(self) -> tuple[Shape, ...]:
         # walls extend far enough outwards to hold every layer of wall and dummy particles
-        thick = 1e3 * max(self.width, self.height)
-        return (Rectangle(-thick, -thick, 0.0, self.height), Rectangle(self.width, -thick, self.width + thick, self.height),
-                Rectangle(-thick, -thick, self.width + thick, 0.0))
+        thick = 1e3 * max(self.width, self.height, self.breadth or 0.0)
+        w, h = self.width, self.height
+        if self.breadth is None:
+            return (Rectangle(-thick, -thick, 0.0, h), Rectangle(w, -thick, w + thick, h),
+                    Rectangle(-thick, -thick, w + thick, 0.0))
+        b = self.breadth
+        return (Box(-thick, -thick, -thick, 0.0, b + thick, h), Box(w, -thick, -thick, w + thick, b + thick, h),
+                Box(-thick, -thick, -thick, w + thick, 0.0, h), Box(-thick, b, -thick, w + thick, b + thick, h),
+                Box(-thick, -thick, -thick, w + thick, b + thick, 0.0))
 
 
 def wall_layers(re_max_over_l0: float) -> int:
@@ -158,30 +206,30 @@ def wall_layers(re_max_over_l0: float) -> int:
 
 
 def build_particles(l0: float, fluid, solids, box, layers: int, velocity=None, moving=()) -> Particles:
-    """Lattice particles of spacing l0 with centres at ((i + 1/2) l0, (k + 1/2) l0).
+    """Lattice particles of spacing l0 with centres at ((i + 1/2) l0, (k + 1/2) l0) in 2-D and
+    ((i + 1/2) l0, (j + 1/2) l0, (k + 1/2) l0) in 3-D, the dimension that of ``box``.
 
-    A centre inside a solid shape is a wall particle when a lattice neighbour (8-connected) is
-    not solid, a dummy particle down to ``layers`` lattice steps into the solid, and dropped deeper.
-    A centre inside a fluid shape and outside every solid is a fluid particle. ``box`` =
-    (xmin, zmin, xmax, zmax) bounds the region to fill; ``velocity`` maps (x, z) arrays to (u, w)
-    for the fluid particles. Each shape of ``moving`` (the wall blocks with a prescribed motion)
-    is layered on its own, as if no other solid touched it, so that every face it may slide away
-    from or into the fluid has its wall and dummy layers, and so has the fixed solid it slides
+    A centre inside a solid shape is a wall particle when a lattice neighbour (8-connected in
+    2-D, 26-connected in 3-D) is not solid, a dummy particle down to ``layers`` lattice steps into
+    the solid, and dropped deeper. A centre inside a fluid shape and outside every solid is a fluid
+    particle. ``box`` = (xmin, zmin, xmax, zmax) or (xmin, ymin, zmin, xmax, ymax, zmax) bounds the
+    region to fill; ``velocity`` maps the coordinate arrays (x, z) or (x, y, z) to the velocity
+    components for the fluid particles. Each shape of ``moving`` (the wall blocks with a prescribed
+    motion) is layered on its own, as if no other solid touched it, so that every face it may slide
+    away from or into the fluid has its wall and dummy layers, and so has the fixed solid it slides
     along; its particles follow the fixed solids' within each kind, block by block.
     """
-    xmin, zmin, xmax, zmax = box
-    i0, i1 = math.floor(xmin / l0) - layers, math.ceil(xmax / l0) + layers
-    k0, k1 = math.floor(zmin / l0) - layers, math.ceil(zmax / l0) + layers
-    xc = (np.arange(i0, i1) + 0.5) * l0
-    zc = (np.arange(k0, k1) + 0.5) * l0
-    x, z = np.meshgrid(xc, zc, indexing="ij")
-    in_solid = np.zeros(x.shape, dtype=bool)
+    dim = len(box) // 2
+    axes = [(np.arange(math.floor(low / l0) - layers, math.ceil(high / l0) + layers) + 0.5) * l0
+            for low, high in zip(box[:dim], box[dim:], strict=True)]
+    grid = np.meshgrid(*axes, indexing="ij")
+    in_solid = np.zeros(grid[0].shape, dtype=bool)
     for shape in solids:
-        in_solid |= shape.contains(x, z)
-    moving_cover = [shape.contains(x, z) for shape in moving]
-    in_fluid = np.zeros(x.shape, dtype=bool)
+        in_solid |= shape.contains(*grid)
+    moving_cover = [shape.contains(*grid) for shape in moving]
+    in_fluid = np.zeros(grid[0].shape, dtype=bool)
     for shape in fluid:
-        in_fluid |= shape.contains(x, z)
+        in_fluid |= shape.contains(*grid)
     in_fluid &= ~in_solid
     for cover in moving_cover:
         in_fluid &= ~cover
@@ -196,14 +244,15 @@ def build_particles(l0: float, fluid, solids, box, layers: int, velocity=None, m
     groups = ([(KIND_FLUID, -1, in_fluid), (KIND_WALL, -1, wall)]
               + [(KIND_WALL, k, walls) for k, (walls, _) in enumerate(moving_layers)]
               + [(KIND_DUMMY, -1, dummy)] + [(KIND_DUMMY, k, dummies) for k, (_, dummies) in enumerate(moving_layers)])
-    pos = np.concatenate([np.stack([x[m], z[m]], axis=1) for _, _, m in groups])
+    pos = np.concatenate([np.stack([axis[m] for axis in grid], axis=1) for _, _, m in groups])
     kind = np.concatenate([np.full(np.count_nonzero(m), k, dtype=np.int64) for k, _, m in groups])
     block = np.concatenate([np.full(np.count_nonzero(m), b, dtype=np.int64) for _, b, m in groups])
     vel = np.zeros_like(pos)
     fluid_rows = kind == KIND_FLUID
     if velocity is not None:
-        u, w = velocity(pos[fluid_rows, 0], pos[fluid_rows, 1])
-        vel[fluid_rows, 0], vel[fluid_rows, 1] = u, w
+        components = velocity(*pos[fluid_rows].T)
+        for axis, component in enumerate(components):
+            vel[fluid_rows, axis] = component
     n = len(pos)
     return Particles(np.ascontiguousarray(pos), np.ascontiguousarray(vel), np.zeros(n), kind,
                      np.arange(n, dtype=np.int64), block)

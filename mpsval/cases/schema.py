@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from mpsval.cases import ON_LEAVE, SAMPLING_RULE, WALL_SIDES, Case, Gauge, WallProfile
-from mpsval.cases.geometry import CosineSurface, Polygon, Rectangle, Tank
+from mpsval.cases import AXES, ON_LEAVE, SAMPLING_RULE, WALL_SIDES, Case, Gauge, WallProfile, standard_gravity
+from mpsval.cases.geometry import Box, CosineSurface, Polygon, Rectangle, Tank
 from mpsval.cases.motion import MOTION_TYPES, Piston, Sinusoidal, Table
 
 
@@ -35,19 +35,22 @@ class CaseFileError(ValueError):
 @dataclass(frozen=True)
 class Check:
     """A value check: ``function(name, value)`` returns the value as the case holds it or raises
-    CaseFileError; ``type`` and ``allowed`` say in words what it accepts (for the document)."""
+    CaseFileError; ``type`` and ``allowed`` say in words what it accepts (for the document). A
+    ``dimensional`` check's function takes the case's dimension too: ``function(name, value, dim)``."""
 
-    function: Callable[[str, Any], Any]
+    function: Callable[..., Any]
     type: str
     allowed: str = ""
+    dimensional: bool = False
 
-    def __call__(self, name: str, value: Any) -> Any:
-        return self.function(name, value)
+    def __call__(self, name: str, value: Any, dim: int = 2) -> Any:
+        return self.function(name, value, dim) if self.dimensional else self.function(name, value)
 
 
-def _accepts(type_: str, allowed: str = "") -> Callable[[Callable[[str, Any], Any]], Check]:
-    """Decorator: the check function as a Check of that type and allowed range."""
-    return lambda function: Check(function, type_, allowed)
+def _accepts(type_: str, allowed: str = "", dimensional: bool = False) -> Callable[[Callable[..., Any]], Check]:
+    """Decorator: the check function as a Check of that type and allowed range (``dimensional``: it
+    takes the case's dimension too)."""
+    return lambda function: Check(function, type_, allowed, dimensional)
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,30 @@ def _vector(length: int) -> Check:
 
 PAIR = _vector(2)
 
+#: the dimensions a case may have
+DIMENSIONS = (2, 3)
+
+
+def _in_dimension(dim: int) -> str:
+    return f"the case is {dim}-D (dim = {dim})"
+
+
+def _dimensional_vector(labels: dict[int, str], factor: int = 1) -> Check:
+    """``factor`` x dim numbers, named ``labels[dim]`` in the message (a 2-D case's message is that of
+    a plain vector)."""
+    def check(name, value, dim):
+        if dim == 2:
+            return _vector(2 * factor)(name, value)
+        length = factor * dim
+        if not isinstance(value, list) or len(value) != length:
+            raise CaseFileError(f"{name} must be a list of {length} numbers {labels[dim]} ({_in_dimension(dim)}), "
+                                f"got {value!r}")
+        return tuple(ANY_NUMBER(f"{name}[{k}]", v) for k, v in enumerate(value))
+    return Check(check, f"list of {2 * factor} numbers (2-D) or {3 * factor} (3-D)", dimensional=True)
+
+
+POINT = _dimensional_vector({2: "[x, z]", 3: "[x, y, z]"})
+
 
 @_accepts("table")
 def _table(name, value):
@@ -144,8 +171,9 @@ def _list_of_tables(name, value):
     return value
 
 
-def _fields(name: str, table: dict, schema: dict[str, Field]) -> dict[str, Any]:
-    """The table's values checked against the schema (unknown keys refused, defaults filled)."""
+def _fields(name: str, table: dict, schema: dict[str, Field], dim: int = 2) -> dict[str, Any]:
+    """The table's values checked against the schema in a case of dimension ``dim`` (unknown keys
+    refused, defaults filled)."""
     unknown = [key for key in table if key not in schema]
     if unknown:
         key = unknown[0]
@@ -156,11 +184,11 @@ def _fields(name: str, table: dict, schema: dict[str, Field]) -> dict[str, Any]:
     for key, spec in schema.items():
         where = f"{name}.{key}" if name != "case" else key
         if key in table:
-            values[key] = spec.check(where, table[key])
+            values[key] = spec.check(where, table[key], dim)
         elif spec.required:
             raise CaseFileError(f"{where} is required")
         else:
-            values[key] = spec.default
+            values[key] = spec.default(dim) if callable(spec.default) else spec.default
     return values
 
 
@@ -200,18 +228,38 @@ COSINE_SURFACE_SCHEMA = {
                        constraint="< level - z0 (the surface stays above the bed)"),
     "wavelength": Field(POSITIVE, required=True, unit="m", doc="surface wavelength"),
 }
+BOX_SCHEMA = {
+    "x0": Field(ANY_NUMBER, required=True, unit="m", doc="lowest x"),
+    "y0": Field(ANY_NUMBER, required=True, unit="m", doc="lowest y"),
+    "z0": Field(ANY_NUMBER, required=True, unit="m", doc="bottom"),
+    "x1": Field(ANY_NUMBER, required=True, unit="m", doc="highest x", constraint="> x0"),
+    "y1": Field(ANY_NUMBER, required=True, unit="m", doc="highest y", constraint="> y0"),
+    "z1": Field(ANY_NUMBER, required=True, unit="m", doc="top", constraint="> z0"),
+}
 #: the keys of each shape a [[fluid]] or [[wall]] block may take, by its type
-SHAPE_SCHEMAS = {"rectangle": RECTANGLE_SCHEMA, "polygon": POLYGON_SCHEMA, "cosine-surface": COSINE_SURFACE_SCHEMA}
+SHAPE_SCHEMAS = {"rectangle": RECTANGLE_SCHEMA, "polygon": POLYGON_SCHEMA, "cosine-surface": COSINE_SURFACE_SCHEMA,
+                 "box": BOX_SCHEMA}
+#: the shape types of a case, by its dimension
+SHAPE_TYPES_BY_DIM = {2: ("rectangle", "polygon", "cosine-surface"), 3: ("box",)}
 SHAPE_TYPES = tuple(SHAPE_SCHEMAS)
 
 
-def _shape(name: str, table: dict, extra: dict[str, Field] | None = None):
-    """The shape of a block; the keys of ``extra`` are allowed and checked beside its own, and left
-    to the caller."""
+def _shape(name: str, table: dict, dim: int = 2, extra: dict[str, Field] | None = None):
+    """The shape of a block in a case of dimension ``dim``; the keys of ``extra`` are allowed and
+    checked beside its own, and left to the caller."""
     kind = table.get("type")
-    if kind not in SHAPE_TYPES:
-        raise CaseFileError(f"{name}.type = {kind!r}; allowed: {', '.join(SHAPE_TYPES)}")
-    v = _fields(name, {k: x for k, x in table.items() if k != "type"}, SHAPE_SCHEMAS[kind] | (extra or {}))
+    allowed = SHAPE_TYPES_BY_DIM[dim]
+    if kind not in allowed:
+        where = "" if dim == 2 else f" in a 3-D case (dim = {dim})"
+        other = next((d for d, types in SHAPE_TYPES_BY_DIM.items() if kind in types), None)
+        shape_of = f" ({kind!r} is a {other}-D shape)" if other is not None else ""
+        raise CaseFileError(f"{name}.type = {kind!r}{shape_of}; allowed{where}: {', '.join(allowed)}")
+    v = _fields(name, {k: x for k, x in table.items() if k != "type"}, SHAPE_SCHEMAS[kind] | (extra or {}), dim)
+    if kind == "box":
+        if not (v["x1"] > v["x0"] and v["y1"] > v["y0"] and v["z1"] > v["z0"]):
+            raise CaseFileError(f"{name} must have x1 > x0, y1 > y0 and z1 > z0 (a positive size along each axis), got "
+                                + ", ".join(f"{k}={v[k]:g}" for k in BOX_SCHEMA))
+        return Box(*(v[k] for k in BOX_SCHEMA))
     if kind == "rectangle":
         if not (v["x1"] > v["x0"] and v["z1"] > v["z0"]):
             raise CaseFileError(f"{name} must have x1 > x0 and z1 > z0 (a positive width and height), "
@@ -269,17 +317,23 @@ def _numbers(name, value):
     return tuple(ANY_NUMBER(f"{name}[{k}]", v) for k, v in enumerate(value))
 
 
-@_accepts("list of [dx, dz] pairs")
-def _pairs(name, value):
+DISPLACEMENT_LABELS = {2: "[dx, dz]", 3: "[dx, dy, dz]"}
+DISPLACEMENT = _dimensional_vector(DISPLACEMENT_LABELS)
+
+
+@_accepts("list of [dx, dz] pairs (2-D) or [dx, dy, dz] triples (3-D)", dimensional=True)
+def _displacements(name, value, dim):
     if not isinstance(value, list):
-        raise CaseFileError(f"{name} must be a list of [dx, dz] pairs, got {value!r}")
-    return tuple(PAIR(f"{name}[{k}]", row) for k, row in enumerate(value))
+        kind = "pairs" if dim == 2 else "triples"
+        raise CaseFileError(f"{name} must be a list of {DISPLACEMENT_LABELS[dim]} {kind}, got {value!r}")
+    return tuple(DISPLACEMENT(f"{name}[{k}]", row, dim) for k, row in enumerate(value))
 
 
 #: the keys of each motion of a wall block (mpsval.cases.motion gives the formulas), by its type
 MOTION_SCHEMAS = {
     "sinusoidal": {
-        "amplitude": Field(PAIR, required=True, unit="m", doc="A = [ax, az]: the displacement's amplitude"),
+        "amplitude": Field(_dimensional_vector({2: "[ax, az]", 3: "[ax, ay, az]"}), required=True, unit="m",
+                           doc="A = [ax, az] ([ax, ay, az] in 3-D): the displacement's amplitude"),
         "period": Field(POSITIVE, required=True, unit="s", doc="T"),
         "phase": Field(ANY_NUMBER, default=0.0, unit="rad", doc="phi"),
         "ramp": Field(NON_NEGATIVE, default=0.0, unit="s", doc="t_r: the duration of the ramp r(t) (0: none)"),
@@ -287,30 +341,33 @@ MOTION_SCHEMAS = {
     "piston": {
         "stroke": Field(ANY_NUMBER, required=True, unit="m", doc="S: the distance travelled along the direction"),
         "duration": Field(POSITIVE, required=True, unit="s", doc="t_d: the time the stroke takes"),
-        "direction": Field(PAIR, required=True, doc="[nx, nz]; scaled to unit length", constraint="non-zero"),
+        "direction": Field(_dimensional_vector({2: "[nx, nz]", 3: "[nx, ny, nz]"}), required=True,
+                           doc="[nx, nz] ([nx, ny, nz] in 3-D); scaled to unit length", constraint="non-zero"),
         "start": Field(NON_NEGATIVE, default=0.0, unit="s", doc="t_s: when the stroke begins"),
     },
     "table": {
         "time": Field(_numbers, required=True, unit="s", doc="the times t_k of the series",
                       constraint="time[0] = 0, strictly increasing"),
-        "displacement": Field(_pairs, required=True, unit="m", doc="d_k = [dx, dz] at each time",
-                              constraint="one row per time; the first [0, 0]"),
+        "displacement": Field(_displacements, required=True, unit="m",
+                              doc="d_k = [dx, dz] ([dx, dy, dz] in 3-D) at each time",
+                              constraint="one row per time; the first all zero"),
     },
 }
 
 
-def _motion(name: str, table):
+def _motion(name: str, table, dim: int = 2):
     """The prescribed motion of a wall block (mpsval.cases.motion) from its motion table."""
     table = _table(name, table)
     kind = table.get("type")
     if kind not in MOTION_TYPES:
         raise CaseFileError(f"{name}.type = {kind!r}; allowed: {', '.join(MOTION_TYPES)}")
-    v = _fields(name, {k: x for k, x in table.items() if k != "type"}, MOTION_SCHEMAS[kind])
+    v = _fields(name, {k: x for k, x in table.items() if k != "type"}, MOTION_SCHEMAS[kind], dim)
     if kind == "sinusoidal":
         return Sinusoidal(**v)
     if kind == "piston":
         if math.hypot(*v["direction"]) == 0.0:
-            raise CaseFileError(f"{name}.direction = {list(v['direction'])} must be a non-zero vector [nx, nz]")
+            raise CaseFileError(f"{name}.direction = {list(v['direction'])} must be a non-zero vector "
+                                + ("[nx, nz]" if dim == 2 else "[nx, ny, nz]"))
         return Piston(**v)
     times, rows = v["time"], v["displacement"]
     if times[0] != 0.0:
@@ -321,9 +378,9 @@ def _motion(name: str, table):
                                 f"<= time[{k - 1}] = {times[k - 1]:g}")
     if len(rows) != len(times):
         raise CaseFileError(f"{name}.displacement holds {len(rows)} rows, {name}.time {len(times)}: "
-                            "give one [dx, dz] per time")
-    if rows[0] != (0.0, 0.0):
-        raise CaseFileError(f"{name}.displacement[0] = {list(rows[0])} must be [0, 0]: the case file "
+                            f"give one {DISPLACEMENT_LABELS[dim]} per time")
+    if any(rows[0]):
+        raise CaseFileError(f"{name}.displacement[0] = {list(rows[0])} must be {[0] * dim}: the case file "
                             "draws the wall where it is at time 0")
     return Table(times, rows)
 
@@ -334,29 +391,52 @@ WALL_SCHEMA = {
 }
 
 
-def _wall(name: str, table: dict):
+def _wall(name: str, table: dict, dim: int = 2):
     """(shape, motion or None) of a [[wall]] block."""
-    shape = _shape(name, table, extra=WALL_SCHEMA)
-    return shape, (_motion(f"{name}.motion", table["motion"]) if "motion" in table else None)
+    shape = _shape(name, table, dim, extra=WALL_SCHEMA)
+    return shape, (_motion(f"{name}.motion", table["motion"], dim) if "motion" in table else None)
 
 
-@_accepts("list of 2 numbers, or a boolean", "true = [0, -9.81], false = [0, 0]")
-def _gravity(name, value):
+@_accepts("integer", "2 or 3")
+def _dimension(name, value):
+    if isinstance(value, bool) or value not in DIMENSIONS:
+        raise CaseFileError(f"{name} = {value!r}; allowed: 2 (the x-z plane) or 3 (x, y, z)")
+    return int(value)
+
+
+GRAVITY = _dimensional_vector({2: "[gx, gz]", 3: "[gx, gy, gz]"})
+VELOCITY = _dimensional_vector({2: "[u, w]", 3: "[u, v, w]"})
+
+
+@_accepts("list of 2 numbers (2-D) or 3 (3-D), or a boolean",
+          "true = g along -z ([0, -9.81] or [0, 0, -9.81]), false = 0", dimensional=True)
+def _gravity(name, value, dim):
     if isinstance(value, bool):
-        return (0.0, -9.81) if value else (0.0, 0.0)
-    return PAIR(name, value)
+        return standard_gravity(dim) if value else (0.0,) * dim
+    return GRAVITY(name, value, dim)
 
 
-@_accepts("list of 2 lists of 2 numbers")
-def _matrix(name, value):
-    if not isinstance(value, list) or len(value) != 2:
-        raise CaseFileError(f"{name} must be a 2 x 2 list of numbers [[a, b], [c, d]]")
-    return tuple(PAIR(f"{name}[{k}]", row) for k, row in enumerate(value))
+@_accepts("list of 2 lists of 2 numbers (2-D) or 3 of 3 (3-D)", dimensional=True)
+def _matrix(name, value, dim):
+    if not isinstance(value, list) or len(value) != dim:
+        layout = "[[a, b], [c, d]]" if dim == 2 else f"[[a, b, c], [d, e, f], [g, h, i]] ({_in_dimension(dim)})"
+        raise CaseFileError(f"{name} must be a {dim} x {dim} list of numbers {layout}")
+    return tuple(VELOCITY(f"{name}[{k}]", row, dim) for k, row in enumerate(value))
+
+
+def _zero_matrix(dim: int) -> tuple[tuple[float, ...], ...]:
+    return ((0.0,) * dim,) * dim
+
+
+def _zero_vector(dim: int) -> tuple[float, ...]:
+    return (0.0,) * dim
 
 
 CASE_SCHEMA = {
     "name": Field(_slug, required=True, doc="the case's name; the default run directory is runs/NAME"),
     "description": Field(_text, default="", doc="one line: what the case is (`mpsval cases` lists it)"),
+    "dim": Field(_dimension, default=2, doc="the case's dimension (see Coordinates): every shape, point and vector "
+                                           "of the file has that many coordinates"),
     "dx": Field(POSITIVE, required=True, unit="m", doc="the particle spacing l0 (`mpsval run --dx` overrides it)",
                 constraint="< the tank's width and height; at least one fluid particle per block"),
     "t_end": Field(POSITIVE, required=True, unit="s", doc="the end time (`mpsval run --t-end` overrides it)"),
@@ -367,7 +447,7 @@ CASE_SCHEMA = {
                      doc="method option overrides (see [options])"),
     "rho": Field(POSITIVE, default=1000.0, unit="kg/m³", doc="the fluid's density"),
     "nu": Field(NON_NEGATIVE, default=1.0e-6, unit="m²/s", doc="the fluid's kinematic viscosity"),
-    "gravity": Field(_gravity, default=(0.0, -9.81), unit="m/s²", doc="the body force [gx, gz]"),
+    "gravity": Field(_gravity, default=standard_gravity, unit="m/s²", doc="the body force [gx, gz] ([gx, gy, gz] in 3-D)"),
     "tank": Field(_table, doc="an open-top rectangular tank (see [tank]); without it, no tank"),
     "fluid": Field(_list_of_tables, required=True, doc="the fluid blocks (see [[fluid]] and [[wall]])",
                    constraint="at least one"),
@@ -376,10 +456,12 @@ CASE_SCHEMA = {
     "gauge": Field(_list_of_tables, default=[], doc="pressure gauges (see [[gauge]])"),
     "wall_profile": Field(_table, doc="the impacted wall whose pressure profile, depth, force and run-up jet "
                                       "the run records (see [wall_profile]); without it, none"),
-    "domain": Field(_vector(4), unit="m",
-                    doc="[xmin, zmin, xmax, zmax]: the region the particles may occupy; by default the bounds of "
-                        "the tank and every block, widened by a quarter of their width and height on each side",
-                    constraint="xmax > xmin, zmax > zmin; every block and gauge inside it"),
+    "domain": Field(_dimensional_vector({2: "[xmin, zmin, xmax, zmax]", 3: "[xmin, ymin, zmin, xmax, ymax, zmax]"},
+                                        factor=2), unit="m",
+                    doc="[xmin, zmin, xmax, zmax] ([xmin, ymin, zmin, xmax, ymax, zmax] in 3-D): the region the "
+                        "particles may occupy; by default the bounds of the tank and every block, widened by a "
+                        "quarter of their extent along each axis on each side",
+                    constraint="each max > its min; every block and gauge inside it"),
     "references": Field(_text, default="", doc="the sources of the case"),
     "notes": Field(_text, default="", doc="anything else the reader should know (assumptions, expected results)"),
     "on_leave": Field(_choice(ON_LEAVE), default="stop",
@@ -390,12 +472,16 @@ CASE_SCHEMA = {
 TANK_SCHEMA = {
     "width": Field(POSITIVE, required=True, unit="m", doc="W: the interior is 0 <= x <= W"),
     "height": Field(POSITIVE, required=True, unit="m", doc="H: the side walls reach from the bottom z = 0 to z = H"),
+    "breadth": Field(POSITIVE, unit="m", doc="B: the interior is 0 <= y <= B", constraint="required in 3-D, "
+                                                                                         "not allowed in 2-D"),
 }
 
 INITIAL_VELOCITY_SCHEMA = {
-    "gradient": Field(_matrix, default=((0.0, 0.0), (0.0, 0.0)), unit="1/s",
-                      doc="A = [[a, b], [c, d]] in (u, w) = (a x + b z, c x + d z) + offset"),
-    "offset": Field(PAIR, default=(0.0, 0.0), unit="m/s", doc="b = [u0, w0], the uniform part"),
+    "gradient": Field(_matrix, default=_zero_matrix, unit="1/s",
+                      doc="A = [[a, b], [c, d]] in (u, w) = (a x + b z, c x + d z) + offset; in 3-D the 3 x 3 A "
+                          "of (u, v, w) = A (x, y, z) + offset"),
+    "offset": Field(VELOCITY, default=_zero_vector, unit="m/s", doc="b = [u0, w0] ([u0, v0, w0] in 3-D), the "
+                                                                    "uniform part"),
 }
 
 #: the sampling radius of a gauge, as a [[gauge]] and the [wall_profile] give it
@@ -403,7 +489,8 @@ GAUGE_RADIUS = Field(_number(0.0, 10.0, strict_low=True), default=2.0, unit="l0"
 
 GAUGE_SCHEMA = {
     "name": Field(_slug, required=True, doc="names the gauge's series in probes.nc", constraint="unique"),
-    "position": Field(PAIR, required=True, unit="m", doc="the gauge point [x, z]", constraint="inside the domain"),
+    "position": Field(POINT, required=True, unit="m", doc="the gauge point [x, z] ([x, y, z] in 3-D)",
+                      constraint="inside the domain"),
     "radius_over_l0": GAUGE_RADIUS,
     "rule": Field(_choice((SAMPLING_RULE,)), default=SAMPLING_RULE,
                   doc="how the gauge turns particle pressures into one reading (the one rule there is)"),
@@ -432,7 +519,7 @@ WALL_PROFILE_REACH = 1.5
 def _wall_profile(table: dict, fluid) -> WallProfile:
     """The [wall_profile] table with its defaults resolved against the initial fluid height."""
     w = _fields("wall_profile", table, WALL_PROFILE_SCHEMA)
-    fluid_height = max(shape.bounds()[3] for shape in fluid) - w["bed"]
+    fluid_height = max(shape.bounds()[-1] for shape in fluid) - w["bed"]
     if fluid_height <= 0.0:
         raise CaseFileError(f"wall_profile.bed = {w['bed']:g} is out of range; allowed wall_profile.bed < the "
                             f"initial fluid's top z = {w['bed'] + fluid_height:g}")
@@ -443,26 +530,39 @@ def _wall_profile(table: dict, fluid) -> WallProfile:
 
 def parse_case(data: dict) -> Case:
     """A Case from the parsed TOML table, or CaseFileError."""
-    v = _fields("case", data, CASE_SCHEMA)
+    dim = CASE_SCHEMA["dim"].check("dim", data["dim"]) if "dim" in data else CASE_SCHEMA["dim"].default
+    v = _fields("case", data, CASE_SCHEMA, dim)
     tank = None
     if v["tank"] is not None:
-        t = _fields("tank", v["tank"], TANK_SCHEMA)
-        tank = Tank(t["width"], t["height"])
+        t = _fields("tank", v["tank"], TANK_SCHEMA, dim)
+        if dim == 3 and t["breadth"] is None:
+            raise CaseFileError("tank.breadth is required in a 3-D case (dim = 3): the interior is "
+                                "[0, width] x [0, breadth] x [0, height]")
+        if dim == 2 and t["breadth"] is not None:
+            raise CaseFileError("tank.breadth is not allowed in a 2-D case (dim = 2): a 2-D tank has no y extent; "
+                                "set dim = 3 for a 3-D tank")
+        tank = Tank(t["width"], t["height"], t["breadth"])
     if not v["fluid"]:
         raise CaseFileError("fluid must hold at least one [[fluid]] block")
-    fluid = tuple(_shape(f"fluid[{k}]", table) for k, table in enumerate(v["fluid"]))
-    walls = tuple(_wall(f"wall[{k}]", table) for k, table in enumerate(v["wall"]))
-    velocity = _fields("initial_velocity", v["initial_velocity"], INITIAL_VELOCITY_SCHEMA)
+    fluid = tuple(_shape(f"fluid[{k}]", table, dim) for k, table in enumerate(v["fluid"]))
+    walls = tuple(_wall(f"wall[{k}]", table, dim) for k, table in enumerate(v["wall"]))
+    velocity = _fields("initial_velocity", v["initial_velocity"], INITIAL_VELOCITY_SCHEMA, dim)
     gauges = []
     for k, table in enumerate(v["gauge"]):
-        g = _fields(f"gauge[{k}]", table, GAUGE_SCHEMA)
+        g = _fields(f"gauge[{k}]", table, GAUGE_SCHEMA, dim)
         gauges.append(Gauge(g["name"], g["position"], g["radius_over_l0"]))
     names = [g.name for g in gauges]
     if len(set(names)) != len(names):
         raise CaseFileError(f"gauge names must be unique, got {', '.join(names)}")
     domain = v["domain"]
-    if domain is not None and not (domain[2] > domain[0] and domain[3] > domain[1]):
-        raise CaseFileError(f"domain = {list(domain)} must be [xmin, zmin, xmax, zmax] with xmax > xmin and zmax > zmin")
+    if domain is not None and not all(high > low for low, high in zip(domain[:dim], domain[dim:], strict=True)):
+        axes = AXES[dim]
+        raise CaseFileError(f"domain = {list(domain)} must be "
+                            f"[{', '.join(a + 'min' for a in axes)}, {', '.join(a + 'max' for a in axes)}] with "
+                            + " and ".join(f"{a}max > {a}min" for a in axes))
+    if dim == 3 and v["wall_profile"] is not None:
+        raise CaseFileError("wall_profile is not allowed in a 3-D case (dim = 3): its measures are those of a wall "
+                            "line in the x-z plane")
     case = Case(name=v["name"], description=v["description"], fluid=fluid, dx=v["dx"], t_end=v["t_end"], tank=tank,
                 walls=tuple(shape for shape, _ in walls), wall_motion=tuple(motion for _, motion in walls),
                 gravity=v["gravity"], rho=v["rho"], nu=v["nu"], velocity_gradient=velocity["gradient"],
@@ -474,36 +574,58 @@ def parse_case(data: dict) -> Case:
     return case
 
 
+def _extent(bounds) -> str:
+    """'[x0, x1] x [z0, z1]' (or with y) of a shape's bounds()."""
+    dim = len(bounds) // 2
+    return " x ".join(f"[{low:g}, {high:g}]" for low, high in zip(bounds[:dim], bounds[dim:], strict=True))
+
+
+def _inside(inner, outer) -> bool:
+    """Whether the bounds ``inner`` lie within the bounds ``outer``."""
+    dim = len(outer) // 2
+    return all(a >= b for a, b in zip(inner[:dim], outer[:dim], strict=True)) and all(
+        a <= b for a, b in zip(inner[dim:], outer[dim:], strict=True))
+
+
+#: the most lattice sites check_geometry lays over a case's geometry
+MAX_LATTICE_SITES = 50_000_000
+
+
 def check_geometry(case: Case, dx: float) -> None:
     """Cross-field checks of a case at spacing dx (also run for a --dx given on the command line)."""
+    dim = case.dim
     if case.tank is not None:
-        if dx >= min(case.tank.width, case.tank.height):
-            raise CaseFileError(f"dx = {dx:g} must be smaller than the tank ({case.tank.width:g} x {case.tank.height:g} m)")
+        interior = case.tank.interior()
+        sizes = interior[dim:]
+        if dx >= min(sizes):
+            raise CaseFileError(f"dx = {dx:g} must be smaller than the tank ({' x '.join(f'{v:g}' for v in sizes)} m)")
         for k, shape in enumerate(case.fluid):
-            x0, z0, x1, z1 = shape.bounds()
-            if x0 < 0.0 or z0 < 0.0 or x1 > case.tank.width or z1 > case.tank.height:
-                raise CaseFileError(f"fluid[{k}] spans [{x0:g}, {x1:g}] x [{z0:g}, {z1:g}] m, outside the tank "
-                                    f"[0, {case.tank.width:g}] x [0, {case.tank.height:g}] m")
-    x0, z0, x1, z1 = case.geometry_bounds()
-    xs = (np.arange(math.floor(x0 / dx), math.ceil(x1 / dx)) + 0.5) * dx
-    zs = (np.arange(math.floor(z0 / dx), math.ceil(z1 / dx)) + 0.5) * dx
-    if xs.size * zs.size > 50_000_000:
-        raise CaseFileError(f"dx = {dx:g} gives more than 5e7 lattice sites over the geometry; use a larger dx")
-    x, z = np.meshgrid(xs, zs, indexing="ij")
-    fluid_cover = [shape.contains(x, z) for shape in case.fluid]
-    wall_cover = [shape.contains(x, z) for shape in case.walls]
+            if not _inside(shape.bounds(), interior):
+                raise CaseFileError(f"fluid[{k}] spans {_extent(shape.bounds())} m, outside the tank "
+                                    f"{_extent(interior)} m")
+    bounds = case.geometry_bounds()
+    axes = [(np.arange(math.floor(low / dx), math.ceil(high / dx)) + 0.5) * dx
+            for low, high in zip(bounds[:dim], bounds[dim:], strict=True)]
+    if math.prod(axis.size for axis in axes) > MAX_LATTICE_SITES:
+        raise CaseFileError(f"dx = {dx:g} gives more than {MAX_LATTICE_SITES:.0e} lattice sites over the geometry; "
+                            "use a larger dx")
+    grid = np.meshgrid(*axes, indexing="ij")
+    fluid_cover = [shape.contains(*grid) for shape in case.fluid]
+    wall_cover = [shape.contains(*grid) for shape in case.walls]
     for k, cover in enumerate(fluid_cover):
         if not cover.any():
-            raise CaseFileError(f"fluid[{k}] holds no particle at dx = {dx:g} (it must be at least dx wide and high)")
+            raise CaseFileError(f"fluid[{k}] holds no particle at dx = {dx:g} (it must be at least dx across along "
+                                "each axis)" if dim == 3 else
+                                f"fluid[{k}] holds no particle at dx = {dx:g} (it must be at least dx wide and high)")
         for m in range(k + 1, len(fluid_cover)):
             if (cover & fluid_cover[m]).any():
                 raise CaseFileError(f"fluid[{k}] and fluid[{m}] overlap; blocks must be disjoint")
         for m, wall in enumerate(wall_cover):
             if (cover & wall).any():
                 raise CaseFileError(f"fluid[{k}] overlaps wall[{m}]; fluid must lie outside the walls")
-    tank_cover = np.zeros(x.shape, dtype=bool)
+    tank_cover = np.zeros(grid[0].shape, dtype=bool)
     for shape in case.tank.solid() if case.tank is not None else ():
-        tank_cover |= shape.contains(x, z)
+        tank_cover |= shape.contains(*grid)
     for k, wall in enumerate(wall_cover):
         if case.motion_of(k) is None:
             continue
@@ -516,24 +638,22 @@ def check_geometry(case: Case, dx: float) -> None:
         if (wall & tank_cover).any():
             raise CaseFileError(f"wall[{k}] has a motion and overlaps the tank's walls; a moving wall must lie "
                                 "inside the tank")
-    dx0, dz0, dx1, dz1 = case.domain_bounds()
+    domain = case.domain_bounds()
     for g in case.gauges:
-        gx, gz = g.position
-        if not (dx0 <= gx <= dx1 and dz0 <= gz <= dz1):
-            raise CaseFileError(f"gauge '{g.name}' at ({gx:g}, {gz:g}) lies outside the domain "
-                                f"[{dx0:g}, {dx1:g}] x [{dz0:g}, {dz1:g}] m")
+        if not _inside(g.position + g.position, domain):
+            raise CaseFileError(f"gauge '{g.name}' at ({', '.join(f'{v:g}' for v in g.position)}) lies outside the "
+                                f"domain {_extent(domain)} m")
     profile = case.wall_profile
     if profile is not None:
+        dx0, dz0, dx1, dz1 = domain
         top = profile.bed + profile.height
         if not (dx0 <= profile.x <= dx1 and dz0 <= profile.bed and top <= dz1):
             raise CaseFileError(f"wall_profile at x = {profile.x:g} from z = {profile.bed:g} to {top:g} reaches outside "
                                 f"the domain [{dx0:g}, {dx1:g}] x [{dz0:g}, {dz1:g}] m")
     for label, shapes in (("fluid", case.fluid), ("wall", case.walls)):
         for k, shape in enumerate(shapes):
-            bx0, bz0, bx1, bz1 = shape.bounds()
-            if bx0 < dx0 or bz0 < dz0 or bx1 > dx1 or bz1 > dz1:
-                raise CaseFileError(f"{label}[{k}] reaches outside the domain [{dx0:g}, {dx1:g}] x "
-                                    f"[{dz0:g}, {dz1:g}] m")
+            if not _inside(shape.bounds(), domain):
+                raise CaseFileError(f"{label}[{k}] reaches outside the domain {_extent(domain)} m")
 
 
 def load_case(path: str | Path) -> Case:
@@ -571,6 +691,8 @@ def _shape_table(section: str, shape) -> list[str]:
     lines = [f"[[{section}]]"]
     if isinstance(shape, Rectangle):
         lines += ['type = "rectangle"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in ("x0", "z0", "x1", "z1")]
+    elif isinstance(shape, Box):
+        lines += ['type = "box"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in BOX_SCHEMA]
     elif isinstance(shape, CosineSurface):
         lines += ['type = "cosine-surface"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in COSINE_SURFACE_SCHEMA]
     else:
@@ -581,7 +703,7 @@ def _shape_table(section: str, shape) -> list[str]:
 def case_to_toml(case: Case) -> str:
     """The case as a TOML case file that parse_case reads back to the same Case."""
     lines = [f"{key} = {toml_value(getattr(case, key))}" for key in
-             ("name", "description", "dx", "t_end", "output_interval", "method", "rho", "nu", "on_leave")]
+             ("name", "description", "dim", "dx", "t_end", "output_interval", "method", "rho", "nu", "on_leave")]
     lines.append(f"gravity = {toml_value(list(case.gravity))}")
     if case.domain is not None:
         lines.append(f"domain = {toml_value(list(case.domain))}")
@@ -590,7 +712,9 @@ def case_to_toml(case: Case) -> str:
     lines += ["[initial_velocity]", f"gradient = {toml_value([list(r) for r in case.velocity_gradient])}",
               f"offset = {toml_value(list(case.velocity_offset))}", ""]
     if case.tank is not None:
-        lines += ["[tank]", f"width = {toml_value(case.tank.width)}", f"height = {toml_value(case.tank.height)}", ""]
+        lines += ["[tank]", f"width = {toml_value(case.tank.width)}", f"height = {toml_value(case.tank.height)}"]
+        lines += [f"breadth = {toml_value(case.tank.breadth)}"] if case.tank.breadth is not None else []
+        lines.append("")
     for shape in case.fluid:
         lines += _shape_table("fluid", shape) + [""]
     for k, shape in enumerate(case.walls):

@@ -19,10 +19,12 @@ from mpsval.cases.builtin import CASE_DIRECTORY, builtin_case, builtin_names, bu
 from mpsval.cases.motion import MOTION_TYPES
 from mpsval.cases.schema import (
     CASE_SCHEMA,
+    DIMENSIONS,
     GAUGE_SCHEMA,
     INITIAL_VELOCITY_SCHEMA,
     MOTION_SCHEMAS,
     SHAPE_SCHEMAS,
+    SHAPE_TYPES_BY_DIM,
     TANK_SCHEMA,
     WALL_PROFILE_REACH,
     WALL_PROFILE_SCHEMA,
@@ -78,7 +80,18 @@ integers i, k, whatever the blocks (mpsval.cases.geometry.build_particles).
   as if no other solid touched it.
 - **Gauges** are points anywhere in the domain; a gauge on a wall is usually put on the wall's
   surface line (the hydrostatic case's at z = 0).
-- **The domain** bounds where particles may be; a fluid particle outside it obeys `on_leave`."""
+- **The domain** bounds where particles may be; a fluid particle outside it obeys `on_leave`.
+
+**3-D.** A case is 2-D unless it says `dim = 3`; the dimension is that key's, never guessed from the
+coordinates, so that a pair in a 3-D case (or a triple in a 2-D one) is refused with the field named.
+A 3-D case is in (x, y, z), z vertical and upward: every point and vector has three components
+(`gravity` [gx, gy, gz], default [0, 0, -9.81]; a gauge's `position` [x, y, z]; the `domain`
+[xmin, ymin, zmin, xmax, ymax, zmax]; the initial velocity's 3 × 3 gradient and its offset; a wall
+motion's vectors), its blocks are `box`es, and its `[tank]` has a `breadth`: the interior
+[0, width] × [0, breadth] × [0, height], walls on its four sides and the bottom. The lattice is
+cubic, centres at ((i + 1/2) dx, (j + 1/2) dx, (k + 1/2) dx), and a solid centre is a wall particle
+when one of the 26 centres around it is open; the dummy layers are counted as in 2-D. Polygons
+extruded along y, cosine surfaces, water-level gauges and `[wall_profile]` are 2-D only."""
 
 OPTIONS = """\
 ## `[options]`
@@ -91,11 +104,12 @@ anything is written: an unknown option or a value outside its range is refused w
 TANK = """\
 ## `[tank]`
 
-An open-top rectangular tank with its interior [0, width] × [0, height] (see Coordinates): walls on
-both sides and the bottom, fixed. Every `[[fluid]]` block must lie inside the interior, and `dx` must
-be smaller than both width and height. Without `[tank]` there is no tank: the case's solids are its
-`[[wall]]` blocks alone; a case with neither has no walls at all (the free surface bounds the fluid
-everywhere, as in the elliptic drop), and `mpsval run` says so in a one-line note on stderr."""
+An open-top rectangular tank with its interior [0, width] × [0, height] (see Coordinates), or
+[0, width] × [0, breadth] × [0, height] in 3-D: walls on every side and the bottom, fixed. Every
+`[[fluid]]` block must lie inside the interior, and `dx` must be smaller than each of its sizes.
+Without `[tank]` there is no tank: the case's solids are its `[[wall]]` blocks alone; a case with
+neither has no walls at all (the free surface bounds the fluid everywhere, as in the elliptic drop),
+and `mpsval run` says so in a one-line note on stderr."""
 
 BLOCKS = """\
 ## `[[fluid]]` and `[[wall]]`
@@ -104,13 +118,14 @@ Each block is one shape, named by its `type` and holding that shape's keys below
 (at least one) must be disjoint, lie outside every wall block and each hold at least one particle at
 dx; every block, fluid or wall, must lie inside the domain. A wall block is solid and fixed unless it
 has a `motion`; a moving block must overlap no other wall block and not the tank's walls. `type` is
-one of {types}."""
+one of {types} in 2-D, and {types_3d} in 3-D."""
 
 SHAPE_TEXT = {
     "rectangle": "The axis-aligned rectangle [x0, x1] × [z0, z1].",
     "polygon": "A simple polygon through its vertices, e.g. `vertices = [[0, 0], [0.4, 0], [0, 0.2]]`.",
     "cosine-surface": ("The fluid on the bed z = z0 between x0 and x1, below the surface "
                        "z = level + amplitude cos(2π (x - x0)/wavelength) (the standing-wave case)."),
+    "box": "The axis-aligned box [x0, x1] × [y0, y1] × [z0, z1] (3-D).",
 }
 
 WALL_MOTION = """\
@@ -133,7 +148,8 @@ MOTION_TEXT = {
 INITIAL_VELOCITY = """\
 ## `[initial_velocity]`
 
-The fluid particles' velocity at t = 0, (u, w) = A (x, z) + b at each particle's lattice centre."""
+The fluid particles' velocity at t = 0, (u, w) = A (x, z) + b at each particle's lattice centre
+((u, v, w) = A (x, y, z) + b in 3-D)."""
 
 GAUGE = f"""\
 ## `[[gauge]]`
@@ -144,7 +160,7 @@ A pressure gauge, sampled at every step into the run's probes.nc. Its reading: t
 WALL_PROFILE = """\
 ## `[wall_profile]`
 
-The impacted wall: a vertical wall surface x = `x` with the fluid on its `fluid_side`. A run records
+The impacted wall (2-D only): a vertical wall surface x = `x` with the fluid on its `fluid_side`. A run records
 at every step, into probes.nc, the pressure at gauges every l0 on the wall line
 from the bed up to `bed + height` (the `[[gauge]]` rule, radius `radius_over_l0`), the depth h at the
 wall, the wall force per unit width F = ∫ p dz and its moment about the bed, by height the share of
@@ -162,6 +178,8 @@ def _default(field: Field) -> str:
         return "required"
     if field.default is None:
         return "none"
+    if callable(field.default):
+        return " or ".join(f"`{toml_value(field.default(dim))}`" for dim in DIMENSIONS) + " (2-D or 3-D)"
     if field.default in ([], {}):
         return "empty"
     return f"`{toml_value(field.default)}`"
@@ -230,7 +248,7 @@ def markdown() -> str:
         "## Top-level keys\n\n" + _table("case", CASE_SCHEMA),
         OPTIONS,
         TANK + "\n\n" + _table("tank", TANK_SCHEMA),
-        BLOCKS.format(types=_choices(SHAPE_SCHEMAS)), *shapes,
+        BLOCKS.format(types=_choices(SHAPE_TYPES_BY_DIM[2]), types_3d=_choices(SHAPE_TYPES_BY_DIM[3])), *shapes,
         "### A `[[wall]]` block's own keys\n\nBeside its shape's keys:\n\n" + _table("wall[]", WALL_SCHEMA),
         WALL_MOTION.format(types=_choices(MOTION_TYPES)), *motions,
         INITIAL_VELOCITY + "\n\n" + _table("initial_velocity", INITIAL_VELOCITY_SCHEMA),

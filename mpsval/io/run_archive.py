@@ -60,7 +60,7 @@ import netCDF4
 import numpy as np
 import xarray as xr
 
-from mpsval.cases import SAMPLING_DESCRIPTION, SAMPLING_RULE
+from mpsval.cases import AXES, SAMPLING_DESCRIPTION, SAMPLING_RULE, VELOCITY_COMPONENTS
 from mpsval.io.provenance import global_attributes, provenance
 from mpsval.kernels.constants import KIND_DUMMY, KIND_FLUID, KIND_WALL
 from mpsval.method.probes import GaugeReadings
@@ -145,7 +145,7 @@ def _write_in_place(path: Path, data: bytes) -> None:
 
 def axis_names(dim: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """Names of the position and velocity variables: (x, z) and (u, w) in 2-D, z vertical."""
-    return (("x", "z"), ("u", "w")) if dim == 2 else (("x", "y", "z"), ("u", "v", "w"))
+    return AXES[dim], VELOCITY_COMPONENTS[dim]
 
 
 class RunWriter:

@@ -18,7 +18,8 @@ class SimulationError(RuntimeError):
 
 
 class DomainGuard:
-    """The domain [x0, x1] x [z0, z1] and what happens to a fluid particle outside it: with
+    """The domain [x0, x1] x [z0, z1] (or x [y0, y1] between them in 3-D; ``bounds`` as the case's
+    domain_bounds()) and what happens to a fluid particle outside it: with
     ``on_leave = stop`` the run stops; with ``deactivate`` the particle stays frozen where it left,
     with no velocity and no pressure, and takes no further part in the flow."""
 
@@ -41,13 +42,15 @@ class DomainGuard:
         moving = particles.pos[:nf]
         if not (np.isfinite(moving).all() and np.isfinite(particles.vel).all() and np.isfinite(particles.p).all()):
             raise SimulationError("the state contains NaN or Inf (unstable: try a smaller courant or dt_max)", step, time)
-        x0, z0, x1, z1 = self.bounds
-        outside = ((moving[:, 0] < x0) | (moving[:, 0] > x1) | (moving[:, -1] < z0) | (moving[:, -1] > z1)) & ~inactive
+        dim = len(self.bounds) // 2
+        low, high = self.bounds[:dim], self.bounds[dim:]
+        outside = ((moving < low) | (moving > high)).any(axis=1) & ~inactive
         if not outside.any():
             return
         if self.stops:
+            extent = " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(low, high, strict=True))
             raise SimulationError(f"{int(outside.sum())} fluid particle(s) left the domain "
-                                  f"[{x0:g}, {x1:g}] x [{z0:g}, {z1:g}] m (first: id {int(particles.ids[:nf][outside][0])}); "
+                                  f"{extent} m (first: id {int(particles.ids[:nf][outside][0])}); "
                                   "try a smaller courant number, a larger domain or on_leave = deactivate", step, time)
         inactive |= outside
         self.frozen_pos[outside] = moving[outside]

@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import xarray as xr
 
-from mpsval.cases import SAMPLING_RULE, Case
+from mpsval.cases import AXES, SAMPLING_RULE, Case
 from mpsval.method.options import MethodOptions, resolve
 from mpsval.method.probes import GaugeReadings
 from mpsval.method.schedule import OutputSchedule, StepSchedule
@@ -69,7 +69,8 @@ class SimulationResult:
         """The series of every step as probes.nc holds them (mpsval.method.series names and
         describes them): the gauge readings over (time, station), the solver statistics over time
         (all but n_inactive, which only the run archive records), with the coordinates time (float
-        seconds since the start), step, station (the gauge names), station_x and station_z (m);
+        seconds since the start), step, station (the gauge names), station_x, station_y (3-D) and
+        station_z (m);
         and the wall profile's measures (:meth:`wall_dataset`) where the case declares one."""
         readings = {name: (("time", "station"), getattr(self, name), _attributes(long_name, units))
                     for name, _, long_name, units in GAUGE_SERIES}
@@ -83,8 +84,8 @@ class SimulationResult:
                   "step": ("time", np.array([s.step for s in self.stats], dtype=np.int64),
                            {"long_name": "time step number"}),
                   "station": ("station", list(self.probe_names), {"long_name": "gauge name"}),
-                  "station_x": ("station", positions[:, 0], _attributes("x position of the gauge", "m")),
-                  "station_z": ("station", positions[:, -1], _attributes("z position of the gauge", "m"))}
+                  **{f"station_{axis}": ("station", positions[:, k], _attributes(f"{axis} position of the gauge", "m"))
+                     for k, axis in enumerate(AXES[dim])}}
         series = xr.Dataset(readings | statistics, coords=coords,
                             attrs={"mpsval_case": self.case.name, "mpsval_dx": self.dx, "sampling_rule": SAMPLING_RULE})
         return series if self.wall is None else xr.merge([series, self.wall_dataset()], combine_attrs="override")

@@ -119,6 +119,8 @@ class Simulation:
         self.dx = float(dx)
         self.particles = particles if particles is not None else build(case, dx, wall_layers(options.re_max_over_l0))
         self.dim = self.particles.dim
+        if case.dim != self.dim:
+            raise ValueError(f"case {case.name!r} is {case.dim}-D and its particles {self.dim}-D")
         if self.particles.n_fluid == 0:
             raise ValueError(f"case {case.name!r} has no fluid particles at dx = {dx}")
         self.n_fluid = self.particles.n_fluid
@@ -134,7 +136,7 @@ class Simulation:
         #: without an acceleration limit)
         self.max_acceleration = 0.0
         self.lattice = ReferenceLattice.build(self.dim, self.dx, options.re_n_over_l0, options.re_lap_over_l0)
-        self.gravity = np.array(case.gravity[: self.dim], dtype=np.float64)
+        self.gravity = np.array(case.gravity, dtype=np.float64)
         self.walls = MovingWalls(moving_walls(case), self.particles.moving_block, self.particles.pos)
         self.walls.place(self.particles.pos, self.particles.vel, self.time)
         # sqrt(2 |g| H) over the initial fluid height H: the speed a flow released from rest

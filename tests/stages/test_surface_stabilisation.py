@@ -3,11 +3,11 @@
 lattice sums, the completed matrix rows and number density on a regular lattice, the repulsion of a
 surface pair that closes in, and the still tank with the option on."""
 
-import itertools
 import math
 
 import numpy as np
 import pytest
+from conftest import lattice_points
 from test_kernels import RE_OVER_L0, assert_close
 
 from mpsval.cases.builtin import builtin_case
@@ -24,14 +24,6 @@ from mpsval.vv.operators import OPERATORS
 #: lattice sums of O(100) double terms in another order agree to a few ulp of their largest term
 ROUND_OFF = 1e-12
 L0 = 0.01
-
-
-def lattice_points(dim, re_over_l0):
-    """Integer offsets k with 0 < |k| < re/l0 and their lengths (l0 = 1), independently of the kernels."""
-    span = range(-math.ceil(re_over_l0), math.ceil(re_over_l0) + 1)
-    k = np.array([o for o in itertools.product(span, repeat=dim) if any(o)], dtype=float)
-    r = np.linalg.norm(k, axis=1)
-    return k[r < re_over_l0], r[r < re_over_l0]
 
 
 # --- the kernels against their twins and hand sums ---------------------------------------------------
