@@ -383,3 +383,57 @@ def test_kill_9_then_resume_is_bitwise_identical(case_file, tmp_path):
         for name, values in reference_probes.items():
             np.testing.assert_array_equal(probes[name], values, err_msg=f"attempt {attempt}: probes {name}")
     assert interrupted == 5, f"only {interrupted} of 5 kills hit a running simulation"
+
+
+@pytest.fixture(scope="module")
+def run_3d(tmp_path_factory):
+    """The built-in 3-D still box at dx = 2 cm (5116 particles) for 5 steps."""
+    out = tmp_path_factory.mktemp("runs") / "box3d"
+    assert main(["run", "hydrostatic-3d", "--dx", "0.02", "--t-end", "0.005", "--out", str(out)]) == 0
+    return out
+
+
+def test_a_3d_run_archives_x_y_z_and_exports_3d_points(run_3d):
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    from mpsval.cases import build
+    from mpsval.cases.builtin import builtin_case
+    from mpsval.cases.geometry import wall_layers
+    from mpsval.method.options import method_options
+
+    case = builtin_case("hydrostatic-3d")
+    built = build(case, 0.02, wall_layers(method_options(case.method).re_max_over_l0))
+    with ra.open_particles(run_3d) as ds, ra.open_probes(run_3d) as pr:
+        first = ds.isel(time=0)
+        for axis, name in enumerate(("x", "y", "z")):
+            np.testing.assert_array_equal(first[name].values, built.pos[:, axis].astype(np.float32))
+        assert {"u", "v", "w"} <= set(ds.variables)
+        assert (float(pr["station_x"][0]), float(pr["station_y"][0]), float(pr["station_z"][0])) == (0.1, 0.05, 0.0)
+        last = ds.isel(time=-1)
+        assert main(["export-vtk", str(run_3d)]) == 0
+        reader = vtk.vtkXMLPolyDataReader()
+        reader.SetFileName(str(sorted((run_3d / "vtk").glob("snapshot_*.vtp"))[-1]))
+        reader.Update()
+        poly = reader.GetOutput()
+        points = vtk_to_numpy(poly.GetPoints().GetData())
+        velocity = vtk_to_numpy(poly.GetPointData().GetArray("velocity"))
+        for axis, (name, component) in enumerate(zip("xyz", "uvw", strict=True)):
+            np.testing.assert_array_equal(points[:, axis], last[name].values)
+            np.testing.assert_array_equal(velocity[:, axis], last[component].values)
+    assert main(["plot", str(run_3d)]) == 0
+    assert (run_3d / "plots" / "snapshot_000001.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_3d_snapshot_shows_the_fluid_middle_slice():
+    from mpsval.io.plots import mid_slice
+
+    # five fluid planes y = 0.01 ... 0.09 (one particle of the middle one moved by 0.4 dx) and the walls at
+    # -0.01 and 0.11: the middle plane alone
+    y = np.array([-0.01, 0.01, 0.03, 0.05, 0.05, 0.058, 0.07, 0.09, 0.11])
+    fluid = np.array([False, True, True, True, True, True, True, True, False])
+    shown, centre = mid_slice(y, fluid, 0.02)
+    assert centre == 0.05 and shown.tolist() == [False, False, False, True, True, True, False, False, False]
+    # an even count of planes: one of the two middle ones, not the empty gap between them
+    shown, centre = mid_slice(y[1:5], fluid[1:5], 0.02)
+    assert centre in (0.03, 0.05) and np.count_nonzero(shown) >= 1

@@ -17,6 +17,11 @@ def block(columns=16, rows=10) -> np.ndarray:
     return np.ascontiguousarray(np.stack([x.ravel(), z.ravel()], axis=1))
 
 
+#: still water from rest: the options that make it a discrete equilibrium (docs/methods.md, "Body force")
+STILL_WATER = {"body_force": "pressure", "wall_pressure": "neumann", "surface_pressure": "half-spacing",
+               "gradient": "difference", "compressibility_form": "rate", "density_error_weight": 0.0,
+               "ppe_tolerance": 1e-12}
+
 #: the options these tests exercise, on top of cmps-hs
 COUNT_SHIFT = {"compressibility": 1e-6, "free_surface": "number-density-and-count", "shifting": "lind"}
 

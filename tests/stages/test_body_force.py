@@ -3,6 +3,7 @@ the free-surface particles (mpsval.method.stages.surface_pressure), with their k
 
 import numpy as np
 import pytest
+from stage_cases import STILL_WATER as STILL
 
 from mpsval.cases.builtin import builtin_case
 from mpsval.kernels import compiled as fk
@@ -12,10 +13,6 @@ from mpsval.method.options import OptionError, method_options
 from mpsval.method.step import Simulation
 
 RHO, G = 1000.0, 9.81
-#: still water from rest: the options that make it a discrete equilibrium (docs/methods.md, "Body force")
-STILL = {"body_force": "pressure", "wall_pressure": "neumann", "surface_pressure": "half-spacing",
-         "gradient": "difference", "compressibility_form": "rate", "density_error_weight": 0.0,
-         "ppe_tolerance": 1e-12}
 
 
 def test_kernels_agree_with_their_twins():
@@ -36,27 +33,34 @@ def test_kernels_agree_with_their_twins():
         assert np.abs(compiled[surface != 0]).max() > 1.0 and np.all(compiled[surface == 0] == 0.0)
 
 
-def _still_tank(**overrides) -> Simulation:
-    case = builtin_case("hydrostatic")
-    return Simulation(case, method_options("cmps-hs", {**STILL, **overrides}), case.dx)
+#: the still tanks: the built-in 2-D one at its dx (H/20) and the 3-D box at H/10 (5116 particles), with
+#: the number of particles in its top row
+TANKS = {"2d": ("hydrostatic", 0.01, 20), "3d": ("hydrostatic-3d", 0.02, 10 * 5)}
 
 
-def test_a_flat_surface_gets_the_hydrostatic_pressure_of_half_a_spacing_corners_included():
+def _still_tank(tank="2d", **overrides) -> Simulation:
+    name, dx, _ = TANKS[tank]
+    return Simulation(builtin_case(name), method_options("cmps-hs", {**STILL, **overrides}), dx)
+
+
+@pytest.mark.parametrize("tank", TANKS)
+def test_a_flat_surface_gets_the_hydrostatic_pressure_of_half_a_spacing_corners_included(tank):
     # catches: a wrong sign or depth, and the solids above the waterline counted in the normal (the
     # wall beside a corner particle then tilts it: p is 14 % low there at H/20). On the lattice
-    # every surface particle's normal is vertical, so p = rho g l0/2 to round-off.
-    sim = _still_tank()
+    # every surface particle's normal is vertical, so p = rho g l0/2 to round-off, in 3-D too.
+    sim = _still_tank(tank)
     lists, _ = sim.cache.get(sim.particles.pos)
     flags = sim.classify(sim.particles.pos, lists)
     surface = (flags.ppe_role == ROLE_DIRICHLET) & (sim.particles.kind == KIND_FLUID)
     p = sim.stages.surface_pressure.of(sim.particles.pos, sim.particles.kind, surface, sim.gravity, lists.near)
-    z = sim.particles.pos[:, 1]
-    assert surface.sum() == 20 and np.allclose(z[surface], 0.2 - 0.005)
-    np.testing.assert_allclose(p[surface], RHO * G * 0.005, rtol=1e-12)
+    z, half = sim.particles.pos[:, -1], sim.dx / 2
+    assert surface.sum() == TANKS[tank][2] and np.allclose(z[surface], 0.2 - half)
+    np.testing.assert_allclose(p[surface], RHO * G * half, rtol=1e-12)
     assert np.all(p[~surface] == 0.0)
 
 
-def test_still_water_is_at_rest_from_the_first_step_with_gravity_in_the_pressure():
+@pytest.mark.parametrize("tank", TANKS)
+def test_still_water_is_at_rest_from_the_first_step_with_gravity_in_the_pressure(tank):
     # catches: gravity left in the prediction as well (the water falls at g), the Neumann walls given
     # g instead of g - g = 0 (the wall term pushes), a wrong sign of P = -rho g.r at the surface, and
     # the first step of the rate form kept compressible (the water starts at p = 0 and would fall
@@ -64,14 +68,14 @@ def test_still_water_is_at_rest_from_the_first_step_with_gravity_in_the_pressure
     # rho g H gives speeds of 1e-12 rho g H dt/(rho l0) per step, far below 1e-9 m/s over the ten steps;
     # the field is rho g (H - z) to the same residual. With gravity in the prediction the same tank
     # moves at 1e-4 m/s and more after ten steps (the start-up shock).
-    sim = _still_tank()
+    sim = _still_tank(tank)
     for _ in range(10):
         sim.step()
     fluid = sim.particles.kind == KIND_FLUID
-    z = sim.particles.pos[fluid, 1]
+    z = sim.particles.pos[fluid, -1]
     assert np.abs(sim.particles.vel[fluid]).max() < 1e-9
     np.testing.assert_allclose(sim.particles.p[fluid], RHO * G * (0.2 - z), rtol=0.0, atol=1e-8 * RHO * G * 0.2)
-    shocked = _still_tank(body_force="prediction", wall_pressure="neumann")
+    shocked = _still_tank(tank, body_force="prediction", wall_pressure="neumann")
     for _ in range(10):
         shocked.step()
     assert np.abs(shocked.particles.vel[fluid]).max() > 1e-4

@@ -46,15 +46,15 @@ def _measure(case: Case, dx: float):
 
     def measure(sim):
         fluid = fluid_indices(sim)
-        return sim.time, metrics.hydrostatic_field_error(sim.particles.pos[fluid, 1], sim.particles.p[fluid],
-                                                         case.rho, -case.gravity[1], depth)
+        return sim.time, metrics.hydrostatic_field_error(sim.particles.pos[fluid, -1], sim.particles.p[fluid],
+                                                         case.rho, -case.gravity[-1], depth)
     return measure
 
 
 def _rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]:
     case = record.case
     depth = case.fluid_top()
-    rho_g = case.rho * -case.gravity[1]
+    rho_g = case.rho * -case.gravity[-1]
     t = record.times
     t_half = 0.5 * t[-1]
     second = window(t, t_half, t[-1])
