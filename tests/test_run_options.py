@@ -9,7 +9,7 @@ import pytest
 
 from mpsval import runner
 from mpsval.cases import Case
-from mpsval.cases.geometry import Rectangle
+from mpsval.cases.geometry import Box, Rectangle
 from mpsval.io import run_archive as ra
 from mpsval.method import options as method_options_module
 from mpsval.method.options import MethodOptions, OptionError, resolve
@@ -80,3 +80,18 @@ def test_simulate_follows_the_case_on_leave():
     assert result.times[-1] >= THROWN.t_end * (1 - 1e-12)  # ran to the end instead of stopping
     last = result.snapshots[-1]
     assert last.step == len(result.stats)
+
+
+def test_a_3d_block_thrown_along_y_leaves_its_domain():
+    # catches: the domain guard of a 3-D run testing x and z alone (the block leaves along y only)
+    thrown = Case(name="thrown-3d", description="a cube leaving its domain along y", fluid=(Box(0.0, 0.0, 0.0, 0.03, 0.03, 0.03),),
+                  dx=0.01, t_end=0.03, gravity=(0.0, 0.0, 0.0), velocity_offset=(0.0, 2.0, 0.0),
+                  domain=(-0.05, -0.05, -0.05, 0.1, 0.06, 0.1), method="cmps")
+    with pytest.raises(SimulationError, match=r"left the domain \[-0\.05, 0\.1\] x \[-0\.05, 0\.06\] x \[-0\.05, 0\.1\] m"):
+        simulate(thrown)
+    result = simulate(dataclasses.replace(thrown, on_leave="deactivate"))
+    last = result.snapshots[-1]
+    assert result.times[-1] >= thrown.t_end * (1 - 1e-12)
+    # the particles beyond y = 0.06 were frozen where they crossed it, and only those
+    beyond = last.pos[:, 1] > 0.06
+    assert beyond.sum() >= 9 and not last.vel[beyond].any() and last.vel[~beyond].any()
