@@ -31,6 +31,11 @@ PISTON = {"type": "piston", "stroke": 0.02, "duration": 0.2, "direction": [3.0, 
 TABLE = {"type": "table", "time": [0.0, 0.1, 0.3], "displacement": [[0.0, 0.0], [0.004, 0.0], [0.01, -0.002]]}
 
 
+SINUSOIDAL_3D = SINUSOIDAL | {"amplitude": [0.01, 0.003, 0.002]}
+PISTON_3D = PISTON | {"direction": [3.0, 1.0, 4.0]}
+TABLE_3D = TABLE | {"displacement": [[0.0, 0.0, 0.0], [0.004, 0.001, 0.0], [0.01, -0.002, -0.002]]}
+
+
 def tank_case(motion, **wall):
     """A tank with a fluid block and one wall block (a paddle) carrying ``motion``."""
     paddle = {"type": "rectangle", "x0": 0.02, "z0": 0.0, "x1": 0.06, "z1": 0.2} | wall
@@ -38,6 +43,13 @@ def tank_case(motion, **wall):
         paddle["motion"] = motion
     return {"name": "paddle", "dx": 0.01, "t_end": 0.1, "tank": {"width": 0.4, "height": 0.3},
             "fluid": [{"type": "rectangle", "x0": 0.1, "z0": 0.0, "x1": 0.3, "z1": 0.1}], "wall": [paddle]}
+
+
+def tank_case_3d(motion):
+    """tank_case in 3-D: the tank 0.1 m broad, the paddle and the fluid boxes across it, at dx = 0.02."""
+    paddle = {"type": "box", "x0": 0.02, "y0": 0.0, "z0": 0.0, "x1": 0.06, "y1": 0.1, "z1": 0.2, "motion": motion}
+    return {"name": "paddle-3d", "dim": 3, "dx": 0.02, "t_end": 0.1, "tank": {"width": 0.4, "breadth": 0.1, "height": 0.3},
+            "fluid": [{"type": "box", "x0": 0.1, "y0": 0.0, "z0": 0.0, "x1": 0.3, "y1": 0.1, "z1": 0.1}], "wall": [paddle]}
 
 
 @pytest.mark.parametrize("table, expected", [
@@ -232,9 +244,12 @@ def test_neighbour_cache_rebuilds_when_only_a_wall_moves():
     assert cache.get(moved)[1]
 
 
-@pytest.mark.parametrize("motion", [SINUSOIDAL, PISTON, TABLE], ids=["sinusoidal", "piston", "table"])
-def test_step_places_the_moving_solids_at_the_end_of_the_step(motion, monkeypatch):
-    case = parse_case(tank_case(motion | ({"start": 0.0} if motion["type"] == "piston" else {})))
+@pytest.mark.parametrize("make, motion", [(tank_case, SINUSOIDAL), (tank_case, PISTON), (tank_case, TABLE),
+                                          (tank_case_3d, SINUSOIDAL_3D), (tank_case_3d, PISTON_3D),
+                                          (tank_case_3d, TABLE_3D)],
+                         ids=["sinusoidal", "piston", "table", "sinusoidal-3d", "piston-3d", "table-3d"])
+def test_step_places_the_moving_solids_at_the_end_of_the_step(make, motion, monkeypatch):
+    case = parse_case(make(motion | ({"start": 0.0} if motion["type"] == "piston" else {})))
     sim = Simulation(case, method_options("cmps-hs"), case.dx)
     part = sim.particles
     moving = part.moving_block == 0
