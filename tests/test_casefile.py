@@ -7,6 +7,7 @@ import textwrap
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mpsval.cases import schema, schema_doc
@@ -179,6 +180,13 @@ MALFORMED.update({
         VALID_3D + '[[wall]]\ntype = "box"\nx0 = 0.3\ny0 = 0.0\nz0 = 0.0\nx1 = 0.34\ny1 = 0.2\nz1 = 0.3\n'
                    '[wall.motion]\ntype = "piston"\nstroke = 0.05\nduration = 1.0\ndirection = [-1.0, 0.0]\n',
         "wall[0].motion.direction must be a list of 3 numbers [nx, ny, nz]"),
+    "an extruded polygon inverted along y": (
+        edit_3d(BOX, 'type = "extruded-polygon"\nvertices = [[0.0, 0.0], [0.2, 0.0], [0.0, 0.2]]\ny0 = 0.1\ny1 = 0.0'),
+        "fluid[0].y1 = 0 is out of range; allowed fluid[0].y1 > y0 = 0.1"),
+    "an extruded polygon of triples": (
+        edit_3d(BOX, 'type = "extruded-polygon"\nvertices = [[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.0, 0.0, 0.2]]\n'
+                     'y0 = 0.0\ny1 = 0.1'),
+        "fluid[0].vertices[0] must be a list of 2 numbers"),
     "a 3-D block thinner than dx": (edit_3d("y1 = 0.2", "y1 = 0.005"),
                                     "fluid[0] holds no particle at dx = 0.02 (it must be at least dx across along each "
                                     "axis)"),
@@ -194,6 +202,27 @@ def test_valid_3d_case_parses_and_round_trips(tmp_path):
     path = tmp_path / "again.toml"
     path.write_text(case_to_toml(case))
     assert load_case(path) == case
+
+
+def test_an_extruded_polygon_holds_its_sections_sites_in_every_y_plane():
+    # the wedge of the 2-D case extruded over [0, 0.1]: its 2-D sites once per plane y = 0.01 ... 0.09
+    from mpsval.cases import build
+
+    wedge = 'type = "polygon"\nvertices = [[0.0, 0.0], [0.2, 0.0], [0.0, 0.2]]'
+    flat = parse_case(tomllib.loads(edit(RECTANGLE, wedge)))
+    prism = parse_case(tomllib.loads(edit_3d(BOX, wedge.replace("polygon", "extruded-polygon") + "\ny0 = 0.0\ny1 = 0.1")))
+    assert prism.fluid[0].bounds() == (0.0, 0.0, 0.0, 0.2, 0.1, 0.2)
+    sites = build(flat, 0.02, 2)
+    sites = sites.pos[sites.kind == 0]
+    volume = build(prism, 0.02, 2)
+    volume = volume.pos[volume.kind == 0]
+    planes = np.unique(volume[:, 1])
+    np.testing.assert_allclose(planes, [0.01, 0.03, 0.05, 0.07, 0.09])
+    for y in planes:
+        section = volume[volume[:, 1] == y][:, [0, 2]]
+        np.testing.assert_array_equal(section[np.lexsort(section.T)], sites[np.lexsort(sites.T)])
+    assert len(volume) == 5 * len(sites)
+    assert parse_case(tomllib.loads(case_to_toml(prism))) == prism
 
 
 def test_a_case_built_in_python_refuses_parts_of_another_dimension():

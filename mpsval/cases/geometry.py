@@ -1,7 +1,7 @@
 """The particle state and the geometry builders (square or cubic lattice of spacing l0).
 
 A shape's ``dim`` is that of the case it belongs to: rectangles, polygons and cosine surfaces
-are 2-D, in the (x, z) plane; boxes are 3-D, in (x, y, z). Its ``bounds()`` are its lower
+are 2-D, in the (x, z) plane; boxes and extruded polygons are 3-D, in (x, y, z). Its ``bounds()`` are its lower
 corner's coordinates followed by its upper corner's, (x0, z0, x1, z1) or (x0, y0, z0, x1, y1, z1):
 the last is always the top.
 
@@ -161,8 +161,30 @@ class Box:
         return self.x0, self.y0, self.z0, self.x1, self.y1, self.z1
 
 
+@dataclass(frozen=True)
+class ExtrudedPolygon:
+    """The polygon of ``vertices`` (x, z) extruded along y over [y0, y1] (3-D): a prism whose
+    section in every plane y = const between y0 and y1 is the 2-D Polygon."""
+
+    vertices: tuple[tuple[float, float], ...]
+    y0: float
+    y1: float
+    dim: ClassVar[int] = 3
+
+    @property
+    def section(self) -> Polygon:
+        return Polygon(self.vertices)
+
+    def contains(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        return self.section.contains(x, z) & (y >= self.y0) & (y <= self.y1)
+
+    def bounds(self) -> tuple[float, float, float, float, float, float]:
+        x0, z0, x1, z1 = self.section.bounds()
+        return x0, self.y0, z0, x1, self.y1, z1
+
+
 #: the shapes a fluid or wall block may take
-Shape = Rectangle | Polygon | CosineSurface | Box
+Shape = Rectangle | Polygon | CosineSurface | Box | ExtrudedPolygon
 
 
 @dataclass(frozen=True)

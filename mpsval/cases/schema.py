@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from mpsval.cases import AXES, ON_LEAVE, SAMPLING_RULE, WALL_SIDES, Case, Gauge, WallProfile, standard_gravity
-from mpsval.cases.geometry import Box, CosineSurface, Polygon, Rectangle, Tank
+from mpsval.cases.geometry import Box, CosineSurface, ExtrudedPolygon, Polygon, Rectangle, Tank
 from mpsval.cases.motion import MOTION_TYPES, Piston, Sinusoidal, Table
 
 
@@ -236,11 +236,17 @@ BOX_SCHEMA = {
     "y1": Field(ANY_NUMBER, required=True, unit="m", doc="highest y", constraint="> y0"),
     "z1": Field(ANY_NUMBER, required=True, unit="m", doc="top", constraint="> z0"),
 }
+EXTRUDED_POLYGON_SCHEMA = {
+    "vertices": Field(_vertices, required=True, unit="m",
+                      doc="the corners [x, z] of the section in the x-z plane, as a 2-D polygon's"),
+    "y0": Field(ANY_NUMBER, required=True, unit="m", doc="where the extrusion along y starts"),
+    "y1": Field(ANY_NUMBER, required=True, unit="m", doc="where it ends", constraint="> y0"),
+}
 #: the keys of each shape a [[fluid]] or [[wall]] block may take, by its type
 SHAPE_SCHEMAS = {"rectangle": RECTANGLE_SCHEMA, "polygon": POLYGON_SCHEMA, "cosine-surface": COSINE_SURFACE_SCHEMA,
-                 "box": BOX_SCHEMA}
+                 "box": BOX_SCHEMA, "extruded-polygon": EXTRUDED_POLYGON_SCHEMA}
 #: the shape types of a case, by its dimension
-SHAPE_TYPES_BY_DIM = {2: ("rectangle", "polygon", "cosine-surface"), 3: ("box",)}
+SHAPE_TYPES_BY_DIM = {2: ("rectangle", "polygon", "cosine-surface"), 3: ("box", "extruded-polygon")}
 SHAPE_TYPES = tuple(SHAPE_SCHEMAS)
 
 
@@ -260,6 +266,10 @@ def _shape(name: str, table: dict, dim: int = 2, extra: dict[str, Field] | None 
             raise CaseFileError(f"{name} must have x1 > x0, y1 > y0 and z1 > z0 (a positive size along each axis), got "
                                 + ", ".join(f"{k}={v[k]:g}" for k in BOX_SCHEMA))
         return Box(*(v[k] for k in BOX_SCHEMA))
+    if kind == "extruded-polygon":
+        if not v["y1"] > v["y0"]:
+            raise CaseFileError(f"{name}.y1 = {v['y1']:g} is out of range; allowed {name}.y1 > y0 = {v['y0']:g}")
+        return ExtrudedPolygon(v["vertices"], v["y0"], v["y1"])
     if kind == "rectangle":
         if not (v["x1"] > v["x0"] and v["z1"] > v["z0"]):
             raise CaseFileError(f"{name} must have x1 > x0 and z1 > z0 (a positive width and height), "
@@ -693,6 +703,9 @@ def _shape_table(section: str, shape) -> list[str]:
         lines += ['type = "rectangle"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in ("x0", "z0", "x1", "z1")]
     elif isinstance(shape, Box):
         lines += ['type = "box"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in BOX_SCHEMA]
+    elif isinstance(shape, ExtrudedPolygon):
+        lines += ['type = "extruded-polygon"', f"vertices = {toml_value([list(v) for v in shape.vertices])}",
+                  f"y0 = {toml_value(shape.y0)}", f"y1 = {toml_value(shape.y1)}"]
     elif isinstance(shape, CosineSurface):
         lines += ['type = "cosine-surface"'] + [f"{k} = {toml_value(getattr(shape, k))}" for k in COSINE_SURFACE_SCHEMA]
     else:

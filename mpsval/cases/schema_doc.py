@@ -87,11 +87,12 @@ coordinates, so that a pair in a 3-D case (or a triple in a 2-D one) is refused 
 A 3-D case is in (x, y, z), z vertical and upward: every point and vector has three components
 (`gravity` [gx, gy, gz], default [0, 0, -9.81]; a gauge's `position` [x, y, z]; the `domain`
 [xmin, ymin, zmin, xmax, ymax, zmax]; the initial velocity's 3 × 3 gradient and its offset; a wall
-motion's vectors), its blocks are `box`es, and its `[tank]` has a `breadth`: the interior
-[0, width] × [0, breadth] × [0, height], walls on its four sides and the bottom. The lattice is
-cubic, centres at ((i + 1/2) dx, (j + 1/2) dx, (k + 1/2) dx), and a solid centre is a wall particle
-when one of the 26 centres around it is open; the dummy layers are counted as in 2-D. Polygons
-extruded along y, cosine surfaces, water-level gauges and `[wall_profile]` are 2-D only."""
+motion's vectors), its blocks are `box`es and `extruded-polygon`s, and its `[tank]` has a
+`breadth`: the interior [0, width] × [0, breadth] × [0, height], walls on its four sides and the
+bottom. The lattice is cubic, centres at ((i + 1/2) dx, (j + 1/2) dx, (k + 1/2) dx), and a solid
+centre is a wall particle when one of the 26 centres around it is open; the dummy layers are
+counted as in 2-D. Cosine surfaces and `[wall_profile]` are 2-D only; there are no water-level
+gauges yet."""
 
 OPTIONS = """\
 ## `[options]`
@@ -126,6 +127,8 @@ SHAPE_TEXT = {
     "cosine-surface": ("The fluid on the bed z = z0 between x0 and x1, below the surface "
                        "z = level + amplitude cos(2π (x - x0)/wavelength) (the standing-wave case)."),
     "box": "The axis-aligned box [x0, x1] × [y0, y1] × [z0, z1] (3-D).",
+    "extruded-polygon": ("A simple polygon of the x-z plane extruded along y over [y0, y1] (3-D): a prism, e.g. a "
+                         "wedge `vertices = [[0, 0], [0.4, 0], [0, 0.2]]`, `y0 = 0`, `y1 = 0.1`."),
 }
 
 WALL_MOTION = """\
