@@ -34,12 +34,14 @@ from mpsval.method.step import Simulation, SimulationError
 
 LOGGER = logging.getLogger("mpsval")
 
-#: peak resident bytes per particle of a run: benchmarks/solver.py's worker (ru_maxrss minus the
-#: resident size before the case is built, over N), run as
+#: peak resident bytes per particle of a run, by its dimension: benchmarks/solver.py's worker
+#: (ru_maxrss minus the resident size before the case is built, over N), run as
 #: `python benchmarks/solver.py --worker amg 1 3 DX 2` on the Lobovsky dam break, measured 4304
-#: at dx = 2 mm (50.7 k particles) and 4494 at dx = 1 mm (191 k particles); rounded up for the
-#: archive buffers and the probe rows
-BYTES_PER_PARTICLE = 5000
+#: at dx = 2 mm (50.7 k particles) and 4494 at dx = 1 mm (191 k particles); in 3-D the same
+#: measure on hydrostatic-3d with cmps-hs (2 steps, then 3), 8332 at dx = 10 mm (18.2 k particles)
+#: and 9880 at dx = 6.67 mm (42.4 k): about 3.5 times the neighbours of 2-D. Rounded up for the
+#: archive buffers and the probe rows, and in 3-D for its growth with N
+BYTES_PER_PARTICLE = {2: 5000, 3: 11000}
 #: a run refuses to start (or stops) when its projected step count to t_end exceeds this: at the
 #: cost of the smallest runs (about 1 ms per step, the 200-particle tank of the tests) 10^7 steps
 #: take hours, and a dt that small is a setting error (nu, dx) rather than a wish
@@ -153,11 +155,13 @@ def available_memory() -> int | None:
 
 
 def _check_memory(sim: Simulation) -> None:
-    needed = sim.particles.n * BYTES_PER_PARTICLE
+    per_particle = BYTES_PER_PARTICLE[sim.dim]
+    needed = sim.particles.n * per_particle
     available = available_memory()
     if available is not None and needed > available:
         raise RunInputError(f"{sim.particles.n} particles at dx = {sim.dx:g} m need about {needed / 1e9:.2g} GB "
-                            f"({BYTES_PER_PARTICLE} bytes per particle, measured) but {available / 1e9:.2g} GB are "
+                            f"({per_particle} bytes per particle of a {sim.dim}-D run, measured) but "
+                            f"{available / 1e9:.2g} GB are "
                             "available; use a larger --dx, or --ignore-memory-check to run anyway")
 
 

@@ -168,6 +168,17 @@ def test_memory_estimate_refuses_before_writing(case_file, tmp_path, capsys, mon
     assert main(["run", str(case_file), "--out", str(out), "--ignore-memory-check"]) == 0
 
 
+def test_the_memory_estimate_of_a_3d_run_is_its_own(tmp_path, capsys, monkeypatch):
+    # catches: a 3-D run held to the 2-D bytes per particle (its neighbour lists and PPE rows hold
+    # about 3.5 times as many pairs): 5116 particles x 11000 bytes = 56 MB against 50 MB available
+    monkeypatch.setattr(runner, "available_memory", lambda: 50_000_000)
+    out = tmp_path / "run"
+    assert main(["run", "hydrostatic-3d", "--dx", "0.02", "--t-end", "0.002", "--out", str(out)]) == 2
+    line = one_line(capsys)
+    assert "5116 particles" in line and "need about 0.056 GB (11000 bytes per particle of a 3-D run" in line
+    assert not out.exists()
+
+
 def test_collapsing_dt_stops_with_the_criterion_and_what_to_try(case_file, tmp_path, capsys):
     # nu = 1e6 m2/s: the viscous limit 0.125 dx^2 / nu = 5e-11 s, 1e9 steps to t_end
     path = tmp_path / "viscous.toml"
