@@ -34,7 +34,7 @@ module mps_api
   use mps_free_surface_stabilisation, only: space_potential_receivers, space_potential_gradient
   use mps_virtual_surface, only: void_weight, lattice_pair_weight_sum, lattice_surface_void_density, &
                                  virtual_number_density
-  use mps_sparse, only: csr_matvec, csr_l1_inverse, l1_jacobi
+  use mps_sparse, only: csr_matvec, csr_l1_inverse, l1_jacobi, csr_block_l1_inverse, l1_gauss_seidel
   use mps_body_force, only: pressure_of_zero, surface_pressure
   implicit none
   private
@@ -57,7 +57,7 @@ module mps_api
   public :: api_space_potential_receivers, api_space_potential_gradient
   public :: api_void_weight, api_void_weight_hl, api_lattice_hl_weight_sum, api_lattice_surface_void_density, &
             api_virtual_number_density
-  public :: api_csr_matvec, api_csr_l1_inverse, api_l1_jacobi
+  public :: api_csr_matvec, api_csr_l1_inverse, api_l1_jacobi, api_csr_block_l1_inverse, api_l1_gauss_seidel
   public :: api_pressure_of_zero, api_surface_pressure
 
 contains
@@ -571,7 +571,7 @@ contains
     v = virtual_number_density(surface, nd, n0, flat)
   end subroutine api_virtual_number_density
 
-  ! ---- mps_sparse: CSR products and the l1-Jacobi smoother (Baker et al. 2011) -------------------
+  ! ---- mps_sparse: CSR products, the l1-Jacobi and l1-Gauss-Seidel smoothers (Baker et al. 2011) ---
   !> y = A x for a CSR matrix (the products of the PPE's CG).
   subroutine api_csr_matvec(nrow, ncol, nnz, row_ptr, col, val, x, y, info)
     !f2py threadsafe
@@ -599,6 +599,25 @@ contains
     integer(c_int64_t), intent(out) :: info
     call l1_jacobi(nrow, nnz, row_ptr, col, val, inverse, b, sweeps, x, info)
   end subroutine api_l1_jacobi
+  !> 1 / (a_ii + the l1 norm of row i outside its block of block_rows rows): the diagonal of l1-Gauss-Seidel.
+  subroutine api_csr_block_l1_inverse(nrow, nnz, block_rows, row_ptr, col, val, inverse, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: nrow, nnz, block_rows, row_ptr(0:nrow), col(nnz)
+    real(c_double), intent(in) :: val(nnz)
+    real(c_double), intent(out) :: inverse(nrow)
+    integer(c_int64_t), intent(out) :: info
+    call csr_block_l1_inverse(nrow, nnz, block_rows, row_ptr, col, val, inverse, info)
+  end subroutine api_csr_block_l1_inverse
+  !> One hybrid l1-Gauss-Seidel sweep over blocks of block_rows rows, in place, in reverse row order
+  !> within each block where reverse /= 0 (Baker et al. 2011).
+  subroutine api_l1_gauss_seidel(nrow, nnz, block_rows, reverse, row_ptr, col, val, inverse, b, x, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: nrow, nnz, block_rows, reverse, row_ptr(0:nrow), col(nnz)
+    real(c_double), intent(in) :: val(nnz), inverse(nrow), b(nrow)
+    real(c_double), intent(inout) :: x(nrow)
+    integer(c_int64_t), intent(out) :: info
+    call l1_gauss_seidel(nrow, nnz, block_rows, row_ptr, col, val, inverse, b, reverse /= 0_c_int64_t, x, info)
+  end subroutine api_l1_gauss_seidel
 
   ! ---- mps_body_force: gravity in the pressure, the pressure of a free-surface particle -----------
   !> P_i = -rho g_i.r_i, the modified pressure P = p - rho g.r where p = 0.

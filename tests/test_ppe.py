@@ -140,26 +140,35 @@ def test_default_tolerance_error_is_far_below_the_pressure_scale(monkeypatch):
     sim.step()
     exact = solve(captured["matrix"], captured["rhs"], "direct", compressibility_shift=captured["shift"]).pressure
     pressure_scale = 1000.0 * 9.81 * 0.3  # rho g H of the column
-    for solver, smoother in (("cg", "gauss-seidel"), ("amg", "gauss-seidel"), ("amg", "l1-jacobi")):
+    for solver, smoother in (("cg", "gauss-seidel"), *(("amg", smoother) for smoother in ppe.SMOOTHERS)):
         approximate = solve(captured["matrix"], captured["rhs"], solver, options.ppe_tolerance,
                             compressibility_shift=captured["shift"], smoother=smoother).pressure
         assert np.abs(approximate - exact).max() <= 1e-4 * pressure_scale, (solver, smoother)
 
 
-def test_l1_jacobi_cycle_is_symmetric_and_positive_as_a_cg_preconditioner_must_be():
+@pytest.mark.parametrize("smoother", ["l1-jacobi", "l1-gauss-seidel"])
+def test_threaded_smoothers_cycle_is_symmetric_positive_and_thread_independent(smoother):
     matrix, _ = system()
     a = (-matrix).tocsr()
-    cycle = ppe.VCycle(a, "l1-jacobi")
+    cycle = ppe.VCycle(a, smoother)
     rng = np.random.default_rng(3)
     u, v = rng.normal(size=(2, a.shape[0]))
-    # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0
+    # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0, as a CG preconditioner must be
     assert abs(cycle(u) @ v - u @ cycle(v)) <= 1e-12 * abs(cycle(u) @ v)
     assert cycle(u) @ u > 0.0
-    # the fine level is smoothed by l1-Jacobi: the cycle is not the Gauss-Seidel one
+    # the fine level is smoothed by the threaded kernel: the cycle is not the Gauss-Seidel one
     assert not np.allclose(cycle(u), ppe.VCycle(a)(u))
+    before = fk.threads()[0]
+    try:
+        fk.set_threads(1)
+        one = cycle(u)
+        fk.set_threads(2)
+        np.testing.assert_array_equal(ppe.VCycle(a, smoother)(u), one)
+    finally:
+        fk.set_threads(before)
 
 
 def test_unknown_smoother_is_refused_by_name():
     matrix, _ = system()
-    with pytest.raises(ValueError, match="ppe_smoother = 'jacobi'; choose one of gauss-seidel, l1-jacobi"):
+    with pytest.raises(ValueError, match="ppe_smoother = 'jacobi'; choose one of gauss-seidel, l1-jacobi, l1-gauss-seidel"):
         ppe.VCycle((-matrix).tocsr(), "jacobi")

@@ -1,6 +1,6 @@
 """The sparse kernels of the PPE solve (mps_sparse): the CSR product equal bit for bit
-to scipy's and the same at 1 and 2 threads, the l1-Jacobi smoother against its NumPy twin, and
-the checks of the matrix they take."""
+to scipy's and the same at 1 and 2 threads, the l1-Jacobi and hybrid l1-Gauss-Seidel smoothers
+against their NumPy twins, and the checks of the matrix they take."""
 
 import itertools
 
@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from conftest import perturbed_lattice
+from pyamg.relaxation.relaxation import gauss_seidel
 
 from mpsval.kernels import compiled as fk
 from mpsval.kernels import twins
@@ -63,6 +64,43 @@ def test_l1_jacobi_matches_its_twin_is_thread_independent_and_converges():
     np.testing.assert_array_equal(fk.l1_jacobi(m, inverse, b, x0, 0), x0)
 
 
+@pytest.mark.parametrize("block_rows", [1, 97, 10**6])
+def test_l1_gauss_seidel_matches_its_twin_is_thread_independent_and_converges(block_rows):
+    a = ppe_system()
+    m = fk.CsrMatrix(a)
+    inverse = fk.csr_block_l1_inverse(m, block_rows)
+    np.testing.assert_allclose(inverse, twins.csr_block_l1_inverse(a, block_rows), rtol=1e-15)
+    rng = np.random.default_rng(6)
+    exact, x0 = rng.normal(size=(2, a.shape[0]))
+    b = a @ exact
+    for reverse in (False, True):
+        one = at_threads(1, lambda r=reverse: fk.l1_gauss_seidel(m, inverse, b, x0, block_rows, r))
+        np.testing.assert_array_equal(at_threads(2, lambda r=reverse: fk.l1_gauss_seidel(m, inverse, b, x0, block_rows, r)),
+                                      one)
+        np.testing.assert_allclose(one, twins.l1_gauss_seidel(a, inverse, b, x0, block_rows, reverse), rtol=0,
+                                   atol=1e-12 * np.abs(one).max())
+    # the error falls in the energy norm at every sweep (l1-Gauss-Seidel converges for any SPD matrix)
+    x, errors = x0, []
+    for sweep in range(6):
+        errors.append(np.sqrt((x - exact) @ a @ (x - exact)))
+        x = fk.l1_gauss_seidel(m, inverse, b, x, block_rows, reverse=sweep % 2 == 1)
+    assert all(later < earlier for earlier, later in itertools.pairwise(errors))
+
+
+def test_l1_gauss_seidel_in_one_block_is_gauss_seidel_and_in_blocks_of_one_row_is_l1_jacobi():
+    a = ppe_system()
+    m = fk.CsrMatrix(a)
+    rng = np.random.default_rng(7)
+    b, x0 = rng.normal(size=(2, a.shape[0]))
+    for sweep in ("forward", "backward"):
+        expected = x0.copy()
+        gauss_seidel(a, expected, b, sweep=sweep)
+        whole = fk.l1_gauss_seidel(m, fk.csr_block_l1_inverse(m, a.shape[0]), b, x0, a.shape[0], sweep == "backward")
+        np.testing.assert_allclose(whole, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    single = fk.l1_gauss_seidel(m, fk.csr_block_l1_inverse(m, 1), b, x0, 1)
+    np.testing.assert_allclose(single, fk.l1_jacobi(m, fk.csr_l1_inverse(m), b, x0, 1), rtol=1e-13)
+
+
 def test_an_empty_row_gets_a_zero_l1_inverse_and_keeps_its_value():
     a = sp.csr_matrix(np.array([[2.0, -1.0, 0.0], [0.0, 0.0, 0.0], [0.0, -1.0, 3.0]]))
     m = fk.CsrMatrix(a)
@@ -87,3 +125,9 @@ def test_bad_matrices_and_vectors_are_refused_by_name():
         fk.l1_jacobi(m, np.ones(3), np.ones(3), np.zeros(3), -1)
     with pytest.raises(ValueError, match="square"):
         fk.l1_jacobi(fk.CsrMatrix(sp.csr_matrix(np.ones((2, 3)))), np.ones(2), np.ones(2), np.zeros(2), 1)
+    with pytest.raises(ValueError, match="block_rows must be a positive integer, got 0"):
+        fk.csr_block_l1_inverse(m, 0)
+    with pytest.raises(ValueError, match=r"block_rows must be a positive integer, got 1\.5"):
+        fk.l1_gauss_seidel(m, np.ones(3), np.ones(3), np.zeros(3), 1.5)
+    with pytest.raises(ValueError, match="l1_gauss_seidel needs a square matrix"):
+        fk.l1_gauss_seidel(fk.CsrMatrix(sp.csr_matrix(np.ones((2, 3)))), np.ones(2), np.ones(2), np.zeros(2), 1)

@@ -475,15 +475,46 @@ def csr_l1_inverse(matrix: CsrMatrix) -> np.ndarray:
 def l1_jacobi(matrix: CsrMatrix, inverse, b, x, sweeps: int) -> np.ndarray:
     """``sweeps`` l1-Jacobi iterations x <- x + D_l1^-1 (b - A x) from ``x`` (Baker, Falgout, Kolev
     & Yang 2011), on a new array: a smoother that threads without colouring (mps_sparse)."""
-    n = matrix.shape[0]
-    if matrix.shape[1] != n:
-        raise ValueError(f"l1_jacobi needs a square matrix, got shape {matrix.shape}")
+    n = _square(matrix, "l1_jacobi")
     if isinstance(sweeps, bool) or int(sweeps) != sweeps or sweeps < 0:
         raise ValueError(f"sweeps must be a non-negative integer, got {sweeps!r}")
     out = np.array(float_array("x", x, (n,)), dtype=np.float64, order="C", copy=True)
     info = _api.api_l1_jacobi(col=matrix.col, inverse=float_array("inverse", inverse, (n,)),
                               b=float_array("b", b, (n,)), sweeps=int(sweeps), x=out, **matrix._common())
     _calls.check_info("l1_jacobi", info)
+    return out
+
+
+def _square(matrix: CsrMatrix, kernel: str) -> int:
+    if matrix.shape[1] != matrix.shape[0]:
+        raise ValueError(f"{kernel} needs a square matrix, got shape {matrix.shape}")
+    return matrix.shape[0]
+
+
+def _block_rows(block_rows) -> int:
+    if isinstance(block_rows, bool) or int(block_rows) != block_rows or block_rows < 1:
+        raise ValueError(f"block_rows must be a positive integer, got {block_rows!r}")
+    return int(block_rows)
+
+
+def csr_block_l1_inverse(matrix: CsrMatrix, block_rows: int) -> np.ndarray:
+    """1 / (a_ii + sum_{j outside the block of i} |a_ij|) per row, the blocks ``block_rows`` rows
+    each in row order (0 where that sum is not positive): the diagonal of :func:`l1_gauss_seidel`."""
+    _square(matrix, "csr_block_l1_inverse")
+    return _calls.call("csr_block_l1_inverse", block_rows=_block_rows(block_rows), col=matrix.col, **matrix._common())
+
+
+def l1_gauss_seidel(matrix: CsrMatrix, inverse, b, x, block_rows: int, reverse: bool = False) -> np.ndarray:
+    """One hybrid l1-Gauss-Seidel sweep from ``x`` on a new array (Baker, Falgout, Kolev & Yang 2011):
+    Gauss-Seidel within blocks of ``block_rows`` rows (in reverse row order if ``reverse``), Jacobi
+    between them, ``inverse`` from :func:`csr_block_l1_inverse` with the same blocks. The blocks, not
+    the threads, fix the result: the same bit for bit at any thread count (mps_sparse)."""
+    n = _square(matrix, "l1_gauss_seidel")
+    out = np.array(float_array("x", x, (n,)), dtype=np.float64, order="C", copy=True)
+    info = _api.api_l1_gauss_seidel(block_rows=_block_rows(block_rows), reverse=int(bool(reverse)), col=matrix.col,
+                                    inverse=float_array("inverse", inverse, (n,)), b=float_array("b", b, (n,)), x=out,
+                                    **matrix._common())
+    _calls.check_info("l1_gauss_seidel", info)
     return out
 
 

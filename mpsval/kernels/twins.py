@@ -452,6 +452,29 @@ def l1_jacobi(matrix, inverse, b, x, sweeps: int) -> np.ndarray:
     return x
 
 
+def csr_block_l1_inverse(matrix, block_rows: int) -> np.ndarray:
+    """1 / (a_ii + sum_{j outside the block of i} |a_ij|), blocks of ``block_rows`` rows; 0 where not positive."""
+    coo = sp.coo_matrix(matrix)
+    outside = coo.row // block_rows != coo.col // block_rows
+    total = np.bincount(coo.row, np.where(coo.row == coo.col, coo.data, np.where(outside, np.abs(coo.data), 0.0)),
+                        minlength=coo.shape[0])
+    return np.divide(1.0, total, out=np.zeros_like(total), where=total > 0.0)
+
+
+def l1_gauss_seidel(matrix, inverse, b, x, block_rows: int, reverse: bool = False) -> np.ndarray:
+    """One sweep: per block of ``block_rows`` rows, row by row (in reverse if ``reverse``),
+    x_i += inverse_i (b_i - sum_j a_ij v_j), v the block's newest values and the sweep's start elsewhere."""
+    a, before = sp.csr_matrix(matrix), np.array(x, dtype=np.float64)
+    x = before.copy()
+    for first in range(0, a.shape[0], block_rows):
+        rows = range(first, min(first + block_rows, a.shape[0]))
+        for i in reversed(rows) if reverse else rows:
+            cols, vals = a.indices[a.indptr[i]:a.indptr[i + 1]], a.data[a.indptr[i]:a.indptr[i + 1]]
+            inside = (cols >= rows.start) & (cols < rows.stop)
+            x[i] += inverse[i] * (b[i] - vals @ np.where(inside, x[cols], before[cols]))
+    return x
+
+
 def pressure_of_zero(pos, gravity, rho) -> np.ndarray:
     """-rho g_i.r_i: the modified pressure P = p - rho g.r where p = 0."""
     gravity = np.broadcast_to(np.asarray(gravity, dtype=np.float64), pos.shape)

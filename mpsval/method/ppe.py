@@ -21,12 +21,18 @@ from scipy.sparse import csgraph
 from mpsval.kernels import compiled as fk
 
 SOLVERS = ("direct", "cg", "amg")
-#: smoothers of the V-cycle's fine level: pyamg's Gauss-Seidel (sequential), or l1-Jacobi on the
-#: threaded kernels of mps_sparse
-SMOOTHERS = ("gauss-seidel", "l1-jacobi")
+#: smoothers of the V-cycle's fine level: pyamg's Gauss-Seidel (sequential), or l1-Jacobi or hybrid
+#: l1-Gauss-Seidel on the threaded kernels of mps_sparse
+SMOOTHERS = ("gauss-seidel", "l1-jacobi", "l1-gauss-seidel")
 #: l1-Jacobi sweeps before and after the coarse correction: each costs one product with the fine
 #: matrix, as one Gauss-Seidel sweep does
 L1_JACOBI_SWEEPS = 2
+#: the blocks of consecutive rows of the hybrid l1-Gauss-Seidel smoother (Gauss-Seidel within a
+#: block, Jacobi between blocks): a fixed count, not the thread count, so that the cycle is the same
+#: at any thread count. Each block boundary weakens the smoother on the rows whose neighbours lie
+#: across it, and the particles' rows of the 2-D lattice are short, so a block of a few hundred rows
+#: is all boundary; four blocks serve up to four threads.
+L1_GAUSS_SEIDEL_BLOCKS = 4
 
 
 class PPEError(RuntimeError):
@@ -57,8 +63,11 @@ class VCycle:
     before and after the cycle: two extra products with the fine matrix per application, a third
     of the cost of a CG iteration here. With ``smoother = "l1-jacobi"`` the fine level is smoothed
     by the threaded kernels of mps_sparse, L1_JACOBI_SWEEPS sweeps before and after (the same both
-    times, so that the cycle stays symmetric), and its residual is their product (equal bit for bit
-    to scipy's); the coarse levels keep pyamg's Gauss-Seidel."""
+    times, so that the cycle stays symmetric); with ``"l1-gauss-seidel"`` by one hybrid
+    l1-Gauss-Seidel sweep over L1_GAUSS_SEIDEL_BLOCKS blocks of rows before (rows forward) and one
+    after (rows backward: the transpose, so that the cycle stays symmetric). Either way the
+    residual is the threaded product (equal bit for bit to scipy's); the coarse levels keep pyamg's
+    Gauss-Seidel."""
 
     def __init__(self, a: sp.csr_matrix, smoother: str = "gauss-seidel"):
         if smoother not in SMOOTHERS:
@@ -75,26 +84,34 @@ class VCycle:
         finally:
             np.random.set_state(saved)
         self.levels = self.hierarchy.levels
-        self.fine = fk.CsrMatrix(self.levels[0].A) if smoother == "l1-jacobi" else None
-        self.l1_inverse = fk.csr_l1_inverse(self.fine) if self.fine is not None else None
+        self.smoother = smoother
+        self.fine = fk.CsrMatrix(self.levels[0].A) if smoother != "gauss-seidel" else None
+        if smoother == "l1-jacobi":
+            self.l1_inverse = fk.csr_l1_inverse(self.fine)
+        elif smoother == "l1-gauss-seidel":
+            self.block_rows = max(-(-self.fine.shape[0] // L1_GAUSS_SEIDEL_BLOCKS), 1)
+            self.l1_inverse = fk.csr_block_l1_inverse(self.fine, self.block_rows)
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
         return self._cycle(0, np.ravel(b))
 
-    def _smooth(self, depth: int, level, x: np.ndarray, b: np.ndarray, smoother) -> np.ndarray:
-        if depth == 0 and self.fine is not None:
+    def _smooth(self, depth: int, level, x: np.ndarray, b: np.ndarray, after: bool) -> np.ndarray:
+        """The pre-smoothing of level ``depth``, or its post-smoothing where ``after``."""
+        if depth == 0 and self.smoother == "l1-jacobi":
             return fk.l1_jacobi(self.fine, self.l1_inverse, b, x, L1_JACOBI_SWEEPS)
-        smoother(level.A, x, b)
+        if depth == 0 and self.smoother == "l1-gauss-seidel":
+            return fk.l1_gauss_seidel(self.fine, self.l1_inverse, b, x, self.block_rows, reverse=after)
+        (level.postsmoother if after else level.presmoother)(level.A, x, b)
         return x
 
     def _cycle(self, depth: int, b: np.ndarray) -> np.ndarray:
         level = self.levels[depth]
         if depth == len(self.levels) - 1:
             return self.hierarchy.coarse_solver(level.A, b)
-        x = self._smooth(depth, level, np.zeros_like(b), b, level.presmoother)
+        x = self._smooth(depth, level, np.zeros_like(b), b, after=False)
         product = fk.csr_matvec(self.fine, x) if depth == 0 and self.fine is not None else level.A @ x
         x += level.P @ self._cycle(depth + 1, level.R @ (b - product))
-        return self._smooth(depth, level, x, b, level.postsmoother)
+        return self._smooth(depth, level, x, b, after=True)
 
     def operator(self, shape: tuple[int, int]) -> spla.LinearOperator:
         return spla.LinearOperator(shape, matvec=self, dtype=np.float64)

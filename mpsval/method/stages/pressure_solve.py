@@ -18,7 +18,10 @@ class PressureSolve:
         Setting("ppe_solver", "amg",
                 "direct (SuperLU), cg (Jacobi-preconditioned CG) or amg (CG with one smoothed-aggregation V-cycle)",
                 choices=ppe.SOLVERS),
-        Setting("ppe_smoother", "gauss-seidel", "the smoother of the amg V-cycle's fine level", choices=ppe.SMOOTHERS),
+        Setting("ppe_smoother", "gauss-seidel",
+                "the smoother of the amg V-cycle's fine level: pyamg's gauss-seidel (sequential), or the threaded "
+                "l1-jacobi or l1-gauss-seidel (Gauss-Seidel in fixed row blocks; Baker et al. 2011), the same at any "
+                "thread count", choices=ppe.SMOOTHERS),
         Setting("ppe_tolerance", 1.0e-6, "relative residual of the iterative solvers", 1e-15, 1e-2),
         Setting("ppe_max_iterations", 2000, "iterations before an iterative solve is refused", 1, 10**6, integer=True),
         Setting("clip_negative_pressure", True,
