@@ -172,3 +172,26 @@ def test_unknown_smoother_is_refused_by_name():
     matrix, _ = system()
     with pytest.raises(ValueError, match="ppe_smoother = 'jacobi'; choose one of gauss-seidel, l1-jacobi, l1-gauss-seidel"):
         ppe.VCycle((-matrix).tocsr(), "jacobi")
+
+
+def test_cg_multiplies_by_the_threaded_kernel_on_two_threads_with_the_same_bits(monkeypatch):
+    matrix, rhs = system()
+    products = []
+    threaded = fk.csr_matvec
+
+    def counted(*args):
+        products.append(1)
+        return threaded(*args)
+
+    monkeypatch.setattr(fk, "csr_matvec", counted)
+    before = fk.threads()[0]
+    try:
+        fk.set_threads(1)
+        one = ppe.solve(matrix, rhs, "amg", tolerance=1e-10)
+        assert not products  # scipy's product on one thread (the Gauss-Seidel cycle uses none of the kernel's)
+        fk.set_threads(2)
+        two = ppe.solve(matrix, rhs, "amg", tolerance=1e-10)
+    finally:
+        fk.set_threads(before)
+    assert len(products) >= two.iterations
+    np.testing.assert_array_equal(two.pressure, one.pressure)

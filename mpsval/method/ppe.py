@@ -244,6 +244,16 @@ def relative_residual(a: sp.csr_matrix, x: np.ndarray, b: np.ndarray) -> float:
     return norm_r / norm_b if norm_b > 0.0 else norm_r
 
 
+def cg_operator(a: sp.csr_matrix) -> sp.csr_matrix | spla.LinearOperator:
+    """A as the CG multiplies by it: scipy's product on one OpenMP thread, the threaded product of
+    mps_sparse on more. Both sum each row in its stored order, so the iterates are the same bit for
+    bit; scipy's, with its 32-bit column indices, moves less memory and is the quicker on one thread."""
+    if fk.threads()[0] <= 1:
+        return a
+    matrix = fk.CsrMatrix(a)
+    return spla.LinearOperator(a.shape, matvec=lambda v: fk.csr_matvec(matrix, np.ravel(v)), dtype=np.float64)
+
+
 def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tolerance: float = 1e-9,
           max_iterations: int = 2000, guess: np.ndarray | None = None,
           compressibility_shift: float = 0.0, reuse: tuple[HierarchyCache, np.ndarray] | None = None,
@@ -252,9 +262,8 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
 
     ``reuse`` = (cache, rows): with ``amg``, the hierarchy of the cache preconditions the system,
     whose unknowns are the particles ``rows`` of the cache's particle set (and its smoother is the
-    cache's). The CG's products with the matrix are scipy's: the threaded product of mps_sparse
-    was slower at 2 threads than at 1 on the PPE's sizes here (benchmarks/compare.py with
-    ``--threads 2``)."""
+    cache's). The CG's products with the matrix are scipy's on one thread and the threaded product
+    of mps_sparse on more (:func:`cg_operator`): the same bits either way."""
     if solver not in SOLVERS:
         raise ValueError(f"ppe_solver = {solver!r}; choose one of {', '.join(SOLVERS)}")
     size = laplacian.shape[0]
@@ -291,7 +300,7 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
         def count(_):
             counter["iterations"] += 1
 
-        x, status = spla.cg(a, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
+        x, status = spla.cg(cg_operator(a), b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
                             callback=count)
         iterations = counter["iterations"]
         if reuse is not None and solver == "amg":
