@@ -81,8 +81,9 @@ def shifted_systems():
         yield matrix, rng.normal(size=matrix.shape[0]) - dirichlet, np.flatnonzero(role == ROLE_UNKNOWN)
 
 
-def test_reused_hierarchy_solves_later_systems_to_tolerance():
-    cache = ppe.HierarchyCache(24 * 24)
+@pytest.mark.parametrize("reuse", ppe.HIERARCHY_REUSES)
+def test_reused_hierarchy_solves_later_systems_to_tolerance(reuse):
+    cache = ppe.HierarchyCache(24 * 24, reuse=reuse)
     for matrix, rhs, rows in shifted_systems():
         solution = ppe.solve(matrix, rhs, "amg", tolerance=1e-10, reuse=(cache, rows))
         direct = ppe.solve(matrix, rhs, "direct")
@@ -104,6 +105,41 @@ def test_hierarchy_is_rebuilt_when_iterations_grow():
     fresh = ppe.solve(*last[:2], "amg", tolerance=1e-10, reuse=(cache, last[2])).iterations
     assert cache.setups == 2
     assert fresh < stale
+
+
+def test_kept_coarse_levels_below_the_later_matrix_serve_better_than_the_whole_kept_hierarchy():
+    systems = list(shifted_systems())
+    iterations = {}
+    for reuse in ppe.HIERARCHY_REUSES:
+        cache = ppe.HierarchyCache(24 * 24, setup_cost=10**6, reuse=reuse)  # never rebuilt
+        iterations[reuse] = [ppe.solve(matrix, rhs, "amg", tolerance=1e-10, reuse=(cache, rows)).iterations
+                             for matrix, rhs, rows in systems]
+    assert iterations["coarse-levels"][0] == iterations["whole"][0]  # the set-up's own system
+    assert sum(iterations["coarse-levels"]) < sum(iterations["whole"])
+
+
+@pytest.mark.parametrize("smoother", ppe.SMOOTHERS)
+def test_cycle_on_rows_is_the_cycle_on_its_own_matrix_and_symmetric_on_a_subset(smoother):
+    matrix, _ = system()
+    a = (-matrix).tocsr()
+    cycle = ppe.VCycle(a, smoother)
+    rng = np.random.default_rng(8)
+    u, v = rng.normal(size=(2, a.shape[0]))
+    everything = np.arange(a.shape[0])
+    np.testing.assert_allclose(cycle.on_rows(a, everything)(u), cycle(u), rtol=1e-12,
+                               atol=1e-12 * np.abs(cycle(u)).max())
+    # on a later system over a subset of the rows: still symmetric positive, as CG needs
+    rows = np.flatnonzero(rng.random(a.shape[0]) < 0.8)
+    later = a[rows][:, rows] * 1.1
+    on_rows = cycle.on_rows(later.tocsr(), rows)
+    u, v = u[rows], v[rows]
+    assert abs(on_rows(u) @ v - u @ on_rows(v)) <= 1e-12 * abs(on_rows(u) @ v)
+    assert on_rows(u) @ u > 0.0
+
+
+def test_unknown_hierarchy_reuse_is_refused_by_name():
+    with pytest.raises(ValueError, match="ppe_hierarchy_reuse = 'fine'; choose one of whole, coarse-levels"):
+        ppe.HierarchyCache(10, reuse="fine")
 
 
 def test_hierarchy_set_up_is_repeatable_and_leaves_numpys_stream_alone():

@@ -10,6 +10,7 @@ unique solution and is refused with a message instead of being solved.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 
@@ -24,6 +25,9 @@ SOLVERS = ("direct", "cg", "amg")
 #: smoothers of the V-cycle's fine level: pyamg's Gauss-Seidel (sequential), or l1-Jacobi or hybrid
 #: l1-Gauss-Seidel on the threaded kernels of mps_sparse
 SMOOTHERS = ("gauss-seidel", "l1-jacobi", "l1-gauss-seidel")
+#: what a stored hierarchy gives a later system (HierarchyCache): every level, or its coarse levels
+#: below the later system's own matrix
+HIERARCHY_REUSES = ("whole", "coarse-levels")
 #: l1-Jacobi sweeps before and after the coarse correction: each costs one product with the fine
 #: matrix, as one Gauss-Seidel sweep does
 L1_JACOBI_SWEEPS = 2
@@ -67,7 +71,7 @@ class VCycle:
     l1-Gauss-Seidel sweep over L1_GAUSS_SEIDEL_BLOCKS blocks of rows before (rows forward) and one
     after (rows backward: the transpose, so that the cycle stays symmetric). Either way the
     residual is the threaded product (equal bit for bit to scipy's); the coarse levels keep pyamg's
-    Gauss-Seidel."""
+    Gauss-Seidel. :meth:`on_rows` gives the cycle a later system's matrix as its fine level."""
 
     def __init__(self, a: sp.csr_matrix, smoother: str = "gauss-seidel"):
         if smoother not in SMOOTHERS:
@@ -85,33 +89,56 @@ class VCycle:
             np.random.set_state(saved)
         self.levels = self.hierarchy.levels
         self.smoother = smoother
-        self.fine = fk.CsrMatrix(self.levels[0].A) if smoother != "gauss-seidel" else None
-        if smoother == "l1-jacobi":
+        self._set_fine_level(self.levels[0].A, self.levels[0].P, self.levels[0].R)
+
+    def _set_fine_level(self, matrix: sp.csr_matrix, prolongator, restriction) -> None:
+        """The fine level's matrix, its prolongator and restriction, and the smoother's data on them."""
+        self.fine_matrix, self.fine_prolongator, self.fine_restriction = matrix, prolongator, restriction
+        self.fine = fk.CsrMatrix(matrix) if self.smoother != "gauss-seidel" else None
+        if self.smoother == "l1-jacobi":
             self.l1_inverse = fk.csr_l1_inverse(self.fine)
-        elif smoother == "l1-gauss-seidel":
+        elif self.smoother == "l1-gauss-seidel":
             self.block_rows = max(-(-self.fine.shape[0] // L1_GAUSS_SEIDEL_BLOCKS), 1)
             self.l1_inverse = fk.csr_block_l1_inverse(self.fine, self.block_rows)
+
+    def on_rows(self, a: sp.csr_matrix, rows: np.ndarray) -> VCycle:
+        """This cycle with the system ``a`` over the unknowns ``rows`` (of the particles the hierarchy
+        was built on) as its fine level: ``a`` smoothed and its residual restricted by the rows
+        ``rows`` of the fine prolongator to the stored coarse levels. The same symmetric structure
+        as the cycle itself, so still a CG preconditioner, with only the coarse levels stale. A
+        hierarchy of one level, a direct solve of its own matrix, gives a new one on ``a``."""
+        if len(self.levels) == 1:
+            return VCycle(a, self.smoother)
+        cycle = copy.copy(self)
+        prolongator = sp.csr_matrix(self.levels[0].P)[rows]
+        cycle._set_fine_level(a, prolongator, prolongator.T.tocsr())
+        return cycle
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
         return self._cycle(0, np.ravel(b))
 
-    def _smooth(self, depth: int, level, x: np.ndarray, b: np.ndarray, after: bool) -> np.ndarray:
-        """The pre-smoothing of level ``depth``, or its post-smoothing where ``after``."""
+    def _smooth(self, depth: int, matrix, x: np.ndarray, b: np.ndarray, after: bool) -> np.ndarray:
+        """The pre-smoothing of level ``depth`` (its matrix ``matrix``), or its post-smoothing where ``after``."""
         if depth == 0 and self.smoother == "l1-jacobi":
             return fk.l1_jacobi(self.fine, self.l1_inverse, b, x, L1_JACOBI_SWEEPS)
         if depth == 0 and self.smoother == "l1-gauss-seidel":
             return fk.l1_gauss_seidel(self.fine, self.l1_inverse, b, x, self.block_rows, reverse=after)
-        (level.postsmoother if after else level.presmoother)(level.A, x, b)
+        level = self.levels[depth]
+        (level.postsmoother if after else level.presmoother)(matrix, x, b)
         return x
 
     def _cycle(self, depth: int, b: np.ndarray) -> np.ndarray:
         level = self.levels[depth]
         if depth == len(self.levels) - 1:
             return self.hierarchy.coarse_solver(level.A, b)
-        x = self._smooth(depth, level, np.zeros_like(b), b, after=False)
-        product = fk.csr_matvec(self.fine, x) if depth == 0 and self.fine is not None else level.A @ x
-        x += level.P @ self._cycle(depth + 1, level.R @ (b - product))
-        return self._smooth(depth, level, x, b, after=True)
+        if depth == 0:
+            matrix, prolongator, restriction = self.fine_matrix, self.fine_prolongator, self.fine_restriction
+        else:
+            matrix, prolongator, restriction = level.A, level.P, level.R
+        x = self._smooth(depth, matrix, np.zeros_like(b), b, after=False)
+        product = fk.csr_matvec(self.fine, x) if depth == 0 and self.fine is not None else matrix @ x
+        x += prolongator @ self._cycle(depth + 1, restriction @ (b - product))
+        return self._smooth(depth, matrix, x, b, after=True)
 
     def operator(self, shape: tuple[int, int]) -> spla.LinearOperator:
         return spla.LinearOperator(shape, matvec=self, dtype=np.float64)
@@ -124,9 +151,12 @@ class HierarchyCache:
     The hierarchy is built on the system over all ``size`` particles, with the rows of the
     particles that are not unknowns at that step replaced by the mean diagonal (so that a particle
     that becomes an unknown later is preconditioned at the right scale). A later system over the
-    unknowns ``rows`` is preconditioned by S^T M S, S the injection of ``rows`` into the ``size``
-    slots: symmetric positive definite whatever the rows, so CG still converges, only more slowly
-    as the flow departs from the step of the set-up.
+    unknowns ``rows`` is preconditioned, with ``reuse = "whole"``, by S^T M S, S the injection of
+    ``rows`` into the ``size`` slots: symmetric positive definite whatever the rows, so CG still
+    converges, only more slowly as the flow departs from the step of the set-up. With
+    ``reuse = "coarse-levels"`` the later system's own matrix is the fine level of the cycle
+    (VCycle.on_rows): only the coarse levels, reached through the rows ``rows`` of the fine
+    prolongator, are those of the set-up.
 
     The hierarchy is rebuilt once the iterations spent beyond those of the solve right after the
     set-up add up to the cost of a set-up (the rent-or-buy rule of online algorithms: what staleness
@@ -137,10 +167,13 @@ class HierarchyCache:
     ``amg`` rows). The hierarchy and the counters are part of the simulation's restart state.
     """
 
-    def __init__(self, size: int, setup_cost: float = 25.0, smoother: str = "gauss-seidel"):
+    def __init__(self, size: int, setup_cost: float = 25.0, smoother: str = "gauss-seidel", reuse: str = "whole"):
+        if reuse not in HIERARCHY_REUSES:
+            raise ValueError(f"ppe_hierarchy_reuse = {reuse!r}; choose one of {', '.join(HIERARCHY_REUSES)}")
         self.size = int(size)
         self.setup_cost = float(setup_cost)
         self.smoother = smoother
+        self.reuse = reuse
         self._hierarchy = None
         self._system: sp.csr_matrix | None = None
         self._baseline: int | None = None
@@ -152,6 +185,8 @@ class HierarchyCache:
         if self._hierarchy is None:
             self._set_up(padded_system(a, rows, self.size))
             self._baseline = None
+        if self.reuse == "coarse-levels":
+            return self._hierarchy.on_rows(a, rows).operator(a.shape)
         hierarchy, slots = self._hierarchy, np.zeros(self.size)
 
         def apply(v):

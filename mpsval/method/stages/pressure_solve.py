@@ -22,6 +22,10 @@ class PressureSolve:
                 "the smoother of the amg V-cycle's fine level: pyamg's gauss-seidel (sequential), or the threaded "
                 "l1-jacobi or l1-gauss-seidel (Gauss-Seidel in fixed row blocks; Baker et al. 2011), the same at any "
                 "thread count", choices=ppe.SMOOTHERS),
+        Setting("ppe_hierarchy_reuse", "whole",
+                "what the amg hierarchy kept from an earlier step gives a later PPE: whole, every level (the earlier "
+                "matrix smoothed); coarse-levels, the later matrix as its fine level below which the kept coarse "
+                "levels stand", choices=ppe.HIERARCHY_REUSES),
         Setting("ppe_tolerance", 1.0e-6, "relative residual of the iterative solvers", 1e-15, 1e-2),
         Setting("ppe_max_iterations", 2000, "iterations before an iterative solve is refused", 1, 10**6, integer=True),
         Setting("clip_negative_pressure", True,
@@ -31,7 +35,7 @@ class PressureSolve:
 
     def __init__(self, options, n_pressure: int):
         self.options = options
-        self.hierarchy = ppe.HierarchyCache(n_pressure, smoother=options.ppe_smoother)
+        self.hierarchy = ppe.HierarchyCache(n_pressure, smoother=options.ppe_smoother, reuse=options.ppe_hierarchy_reuse)
 
     def solve(self, matrix: sp.csr_matrix, rhs: np.ndarray, guess: np.ndarray, compressibility_shift: float,
               rows: np.ndarray) -> ppe.PPESolution:
