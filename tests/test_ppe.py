@@ -231,3 +231,16 @@ def test_cg_multiplies_by_the_threaded_kernel_on_two_threads_with_the_same_bits(
         fk.set_threads(before)
     assert len(products) >= two.iterations
     np.testing.assert_array_equal(two.pressure, one.pressure)
+
+
+def test_padded_system_places_the_rows_and_fills_the_others_with_the_mean_diagonal():
+    matrix, _ = system()
+    a = (-matrix).tocsr()
+    size = a.shape[0] + 40
+    for rows in (np.arange(a.shape[0]) + 25, np.random.default_rng(6).permutation(size)[:a.shape[0]]):
+        padded = ppe.padded_system(a, rows, size)
+        dense = np.diag(np.full(size, a.diagonal().mean()))
+        dense[np.ix_(rows, rows)] = a.toarray()
+        np.testing.assert_array_equal(padded.toarray(), dense)
+        assert padded.has_canonical_format  # each row's columns rising, as pyamg's set-up was measured with
+        np.testing.assert_array_equal(np.diff(padded.indptr), np.count_nonzero(dense, axis=1))

@@ -238,13 +238,24 @@ class HierarchyCache:
 
 
 def padded_system(a: sp.csr_matrix, rows: np.ndarray, size: int) -> sp.csr_matrix:
-    """a placed at ``rows`` of a size x size matrix whose other rows are the mean diagonal of a."""
+    """a placed at ``rows`` (distinct) of a size x size matrix whose other rows are the mean diagonal
+    of a, in canonical CSR form (each row's columns rising), filled slot by slot rather than through
+    a COO matrix, whose conversion sorts every row."""
+    rows = np.asarray(rows, dtype=np.int64)
     others = np.setdiff1d(np.arange(size), rows, assume_unique=True)
-    coo = a.tocoo()
     scale = float(a.diagonal().mean()) if a.shape[0] else 1.0
-    return sp.csr_matrix((np.concatenate([coo.data, np.full(others.size, scale)]),
-                          (np.concatenate([rows[coo.row], others]), np.concatenate([rows[coo.col], others]))),
-                         shape=(size, size))
+    lengths = np.ones(size, dtype=np.int64)
+    lengths[rows] = np.diff(a.indptr)
+    indptr = np.concatenate([[0], np.cumsum(lengths)])
+    indices = np.empty(indptr[-1], dtype=a.indices.dtype)
+    data = np.empty(indptr[-1])
+    # entry k of row i of a goes to the row's slot start plus its place k - a.indptr[i] in the row
+    placed = np.repeat(indptr[rows] - a.indptr[:-1], np.diff(a.indptr)) + np.arange(a.nnz)
+    indices[placed], data[placed] = rows[a.indices], a.data
+    indices[indptr[others]], data[indptr[others]] = others, scale
+    padded = sp.csr_matrix((data, indices, indptr), shape=(size, size))
+    padded.sort_indices()  # a no-op where a's rows were sorted and ``rows`` rises
+    return padded
 
 
 def add_to_diagonal(matrix: sp.csr_matrix, values: np.ndarray) -> None:
