@@ -210,7 +210,7 @@ def test_unknown_smoother_is_refused_by_name():
         ppe.VCycle((-matrix).tocsr(), "jacobi")
 
 
-def test_cg_multiplies_by_the_threaded_kernel_on_two_threads_with_the_same_bits(monkeypatch):
+def test_cg_and_cycle_multiply_by_the_threaded_kernel_on_two_threads_with_the_same_bits(monkeypatch):
     matrix, rhs = system()
     products = []
     threaded = fk.csr_matvec
@@ -229,7 +229,8 @@ def test_cg_multiplies_by_the_threaded_kernel_on_two_threads_with_the_same_bits(
         two = ppe.solve(matrix, rhs, "amg", tolerance=1e-10)
     finally:
         fk.set_threads(before)
-    assert len(products) >= two.iterations
+    # the CG's product and the V-cycle's fine residual at every iteration
+    assert len(products) >= 2 * two.iterations
     np.testing.assert_array_equal(two.pressure, one.pressure)
 
 

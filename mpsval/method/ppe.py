@@ -69,9 +69,10 @@ class VCycle:
     by the threaded kernels of mps_sparse, L1_JACOBI_SWEEPS sweeps before and after (the same both
     times, so that the cycle stays symmetric); with ``"l1-gauss-seidel"`` by one hybrid
     l1-Gauss-Seidel sweep over L1_GAUSS_SEIDEL_BLOCKS blocks of rows before (rows forward) and one
-    after (rows backward: the transpose, so that the cycle stays symmetric). Either way the
-    residual is the threaded product (equal bit for bit to scipy's); the coarse levels keep pyamg's
-    Gauss-Seidel. :meth:`on_rows` gives the cycle a later system's matrix as its fine level."""
+    after (rows backward: the transpose, so that the cycle stays symmetric). Then, and with
+    Gauss-Seidel on more than one thread, the fine residual is the threaded product (equal bit for
+    bit to scipy's); the coarse levels keep pyamg's Gauss-Seidel. :meth:`on_rows` gives the cycle a
+    later system's matrix as its fine level."""
 
     def __init__(self, a: sp.csr_matrix, smoother: str = "gauss-seidel"):
         if smoother not in SMOOTHERS:
@@ -94,7 +95,10 @@ class VCycle:
     def _set_fine_level(self, matrix: sp.csr_matrix, prolongator, restriction) -> None:
         """The fine level's matrix, its prolongator and restriction, and the smoother's data on them."""
         self.fine_matrix, self.fine_prolongator, self.fine_restriction = matrix, prolongator, restriction
-        self.fine = fk.CsrMatrix(matrix) if self.smoother != "gauss-seidel" else None
+        # the fine residual is the threaded product on more than one thread (the same bits as scipy's, see
+        # cg_operator) and wherever a threaded smoother needs the matrix in the kernels' form anyway
+        threaded = self.smoother != "gauss-seidel" or fk.threads()[0] > 1
+        self.fine = fk.CsrMatrix(matrix) if threaded else None
         if self.smoother == "l1-jacobi":
             self.l1_inverse = fk.csr_l1_inverse(self.fine)
         elif self.smoother == "l1-gauss-seidel":
