@@ -91,6 +91,7 @@ class VCycle:
         self.levels = self.hierarchy.levels
         self.smoother = smoother
         self._set_fine_level(self.levels[0].A, self.levels[0].P, self.levels[0].R)
+        self._rows_of_prolongator: sp.csr_matrix | None = None  # the fine prolongator as on_rows slices it
 
     def _set_fine_level(self, matrix: sp.csr_matrix, prolongator, restriction) -> None:
         """The fine level's matrix, its prolongator and restriction, and the smoother's data on them."""
@@ -113,8 +114,10 @@ class VCycle:
         hierarchy of one level, a direct solve of its own matrix, gives a new one on ``a``."""
         if len(self.levels) == 1:
             return VCycle(a, self.smoother)
+        if self._rows_of_prolongator is None:
+            self._rows_of_prolongator = sp.csr_matrix(self.levels[0].P)
         cycle = copy.copy(self)
-        prolongator = sp.csr_matrix(self.levels[0].P)[rows]
+        prolongator = self._rows_of_prolongator[rows]
         cycle._set_fine_level(a, prolongator, prolongator.T.tocsr())
         return cycle
 
