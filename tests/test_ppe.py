@@ -81,8 +81,9 @@ def shifted_systems():
         yield matrix, rng.normal(size=matrix.shape[0]) - dirichlet, np.flatnonzero(role == ROLE_UNKNOWN)
 
 
-def test_reused_hierarchy_solves_later_systems_to_tolerance():
-    cache = ppe.HierarchyCache(24 * 24)
+@pytest.mark.parametrize("reuse", ppe.HIERARCHY_REUSES)
+def test_reused_hierarchy_solves_later_systems_to_tolerance(reuse):
+    cache = ppe.HierarchyCache(24 * 24, reuse=reuse)
     for matrix, rhs, rows in shifted_systems():
         solution = ppe.solve(matrix, rhs, "amg", tolerance=1e-10, reuse=(cache, rows))
         direct = ppe.solve(matrix, rhs, "direct")
@@ -104,6 +105,41 @@ def test_hierarchy_is_rebuilt_when_iterations_grow():
     fresh = ppe.solve(*last[:2], "amg", tolerance=1e-10, reuse=(cache, last[2])).iterations
     assert cache.setups == 2
     assert fresh < stale
+
+
+def test_kept_coarse_levels_below_the_later_matrix_serve_better_than_the_whole_kept_hierarchy():
+    systems = list(shifted_systems())
+    iterations = {}
+    for reuse in ppe.HIERARCHY_REUSES:
+        cache = ppe.HierarchyCache(24 * 24, setup_cost=10**6, reuse=reuse)  # never rebuilt
+        iterations[reuse] = [ppe.solve(matrix, rhs, "amg", tolerance=1e-10, reuse=(cache, rows)).iterations
+                             for matrix, rhs, rows in systems]
+    assert iterations["coarse-levels"][0] == iterations["whole"][0]  # the set-up's own system
+    assert sum(iterations["coarse-levels"]) < sum(iterations["whole"])
+
+
+@pytest.mark.parametrize("smoother", ppe.SMOOTHERS)
+def test_cycle_on_rows_is_the_cycle_on_its_own_matrix_and_symmetric_on_a_subset(smoother):
+    matrix, _ = system()
+    a = (-matrix).tocsr()
+    cycle = ppe.VCycle(a, smoother)
+    rng = np.random.default_rng(8)
+    u, v = rng.normal(size=(2, a.shape[0]))
+    everything = np.arange(a.shape[0])
+    np.testing.assert_allclose(cycle.on_rows(a, everything)(u), cycle(u), rtol=1e-12,
+                               atol=1e-12 * np.abs(cycle(u)).max())
+    # on a later system over a subset of the rows: still symmetric positive, as CG needs
+    rows = np.flatnonzero(rng.random(a.shape[0]) < 0.8)
+    later = a[rows][:, rows] * 1.1
+    on_rows = cycle.on_rows(later.tocsr(), rows)
+    u, v = u[rows], v[rows]
+    assert abs(on_rows(u) @ v - u @ on_rows(v)) <= 1e-12 * abs(on_rows(u) @ v)
+    assert on_rows(u) @ u > 0.0
+
+
+def test_unknown_hierarchy_reuse_is_refused_by_name():
+    with pytest.raises(ValueError, match="ppe_hierarchy_reuse = 'fine'; choose one of whole, coarse-levels"):
+        ppe.HierarchyCache(10, reuse="fine")
 
 
 def test_hierarchy_set_up_is_repeatable_and_leaves_numpys_stream_alone():
@@ -140,26 +176,72 @@ def test_default_tolerance_error_is_far_below_the_pressure_scale(monkeypatch):
     sim.step()
     exact = solve(captured["matrix"], captured["rhs"], "direct", compressibility_shift=captured["shift"]).pressure
     pressure_scale = 1000.0 * 9.81 * 0.3  # rho g H of the column
-    for solver, smoother in (("cg", "gauss-seidel"), ("amg", "gauss-seidel"), ("amg", "l1-jacobi")):
+    for solver, smoother in (("cg", "gauss-seidel"), *(("amg", smoother) for smoother in ppe.SMOOTHERS)):
         approximate = solve(captured["matrix"], captured["rhs"], solver, options.ppe_tolerance,
                             compressibility_shift=captured["shift"], smoother=smoother).pressure
         assert np.abs(approximate - exact).max() <= 1e-4 * pressure_scale, (solver, smoother)
 
 
-def test_l1_jacobi_cycle_is_symmetric_and_positive_as_a_cg_preconditioner_must_be():
+@pytest.mark.parametrize("smoother", ["l1-jacobi", "l1-gauss-seidel"])
+def test_threaded_smoothers_cycle_is_symmetric_positive_and_thread_independent(smoother):
     matrix, _ = system()
     a = (-matrix).tocsr()
-    cycle = ppe.VCycle(a, "l1-jacobi")
+    cycle = ppe.VCycle(a, smoother)
     rng = np.random.default_rng(3)
     u, v = rng.normal(size=(2, a.shape[0]))
-    # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0
+    # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0, as a CG preconditioner must be
     assert abs(cycle(u) @ v - u @ cycle(v)) <= 1e-12 * abs(cycle(u) @ v)
     assert cycle(u) @ u > 0.0
-    # the fine level is smoothed by l1-Jacobi: the cycle is not the Gauss-Seidel one
+    # the fine level is smoothed by the threaded kernel: the cycle is not the Gauss-Seidel one
     assert not np.allclose(cycle(u), ppe.VCycle(a)(u))
+    before = fk.threads()[0]
+    try:
+        fk.set_threads(1)
+        one = cycle(u)
+        fk.set_threads(2)
+        np.testing.assert_array_equal(ppe.VCycle(a, smoother)(u), one)
+    finally:
+        fk.set_threads(before)
 
 
 def test_unknown_smoother_is_refused_by_name():
     matrix, _ = system()
-    with pytest.raises(ValueError, match="ppe_smoother = 'jacobi'; choose one of gauss-seidel, l1-jacobi"):
+    with pytest.raises(ValueError, match="ppe_smoother = 'jacobi'; choose one of gauss-seidel, l1-jacobi, l1-gauss-seidel"):
         ppe.VCycle((-matrix).tocsr(), "jacobi")
+
+
+def test_cg_and_cycle_multiply_by_the_threaded_kernel_on_two_threads_with_the_same_bits(monkeypatch):
+    matrix, rhs = system()
+    products = []
+    threaded = fk.csr_matvec
+
+    def counted(*args):
+        products.append(1)
+        return threaded(*args)
+
+    monkeypatch.setattr(fk, "csr_matvec", counted)
+    before = fk.threads()[0]
+    try:
+        fk.set_threads(1)
+        one = ppe.solve(matrix, rhs, "amg", tolerance=1e-10)
+        assert not products  # scipy's product on one thread (the Gauss-Seidel cycle uses none of the kernel's)
+        fk.set_threads(2)
+        two = ppe.solve(matrix, rhs, "amg", tolerance=1e-10)
+    finally:
+        fk.set_threads(before)
+    # the CG's product and the V-cycle's fine residual at every iteration
+    assert len(products) >= 2 * two.iterations
+    np.testing.assert_array_equal(two.pressure, one.pressure)
+
+
+def test_padded_system_places_the_rows_and_fills_the_others_with_the_mean_diagonal():
+    matrix, _ = system()
+    a = (-matrix).tocsr()
+    size = a.shape[0] + 40
+    for rows in (np.arange(a.shape[0]) + 25, np.random.default_rng(6).permutation(size)[:a.shape[0]]):
+        padded = ppe.padded_system(a, rows, size)
+        dense = np.diag(np.full(size, a.diagonal().mean()))
+        dense[np.ix_(rows, rows)] = a.toarray()
+        np.testing.assert_array_equal(padded.toarray(), dense)
+        assert padded.has_canonical_format  # each row's columns rising, as pyamg's set-up was measured with
+        np.testing.assert_array_equal(np.diff(padded.indptr), np.count_nonzero(dense, axis=1))

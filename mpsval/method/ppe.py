@@ -10,6 +10,7 @@ unique solution and is refused with a message instead of being solved.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 
@@ -21,12 +22,21 @@ from scipy.sparse import csgraph
 from mpsval.kernels import compiled as fk
 
 SOLVERS = ("direct", "cg", "amg")
-#: smoothers of the V-cycle's fine level: pyamg's Gauss-Seidel (sequential), or l1-Jacobi on the
-#: threaded kernels of mps_sparse
-SMOOTHERS = ("gauss-seidel", "l1-jacobi")
+#: smoothers of the V-cycle's fine level: pyamg's Gauss-Seidel (sequential), or l1-Jacobi or hybrid
+#: l1-Gauss-Seidel on the threaded kernels of mps_sparse
+SMOOTHERS = ("gauss-seidel", "l1-jacobi", "l1-gauss-seidel")
+#: what a stored hierarchy gives a later system (HierarchyCache): every level, or its coarse levels
+#: below the later system's own matrix
+HIERARCHY_REUSES = ("whole", "coarse-levels")
 #: l1-Jacobi sweeps before and after the coarse correction: each costs one product with the fine
 #: matrix, as one Gauss-Seidel sweep does
 L1_JACOBI_SWEEPS = 2
+#: the blocks of consecutive rows of the hybrid l1-Gauss-Seidel smoother (Gauss-Seidel within a
+#: block, Jacobi between blocks): a fixed count, not the thread count, so that the cycle is the same
+#: at any thread count. Each block boundary weakens the smoother on the rows whose neighbours lie
+#: across it, and the particles' rows of the 2-D lattice are short, so a block of a few hundred rows
+#: is all boundary; four blocks serve up to four threads.
+L1_GAUSS_SEIDEL_BLOCKS = 4
 
 
 class PPEError(RuntimeError):
@@ -57,8 +67,12 @@ class VCycle:
     before and after the cycle: two extra products with the fine matrix per application, a third
     of the cost of a CG iteration here. With ``smoother = "l1-jacobi"`` the fine level is smoothed
     by the threaded kernels of mps_sparse, L1_JACOBI_SWEEPS sweeps before and after (the same both
-    times, so that the cycle stays symmetric), and its residual is their product (equal bit for bit
-    to scipy's); the coarse levels keep pyamg's Gauss-Seidel."""
+    times, so that the cycle stays symmetric); with ``"l1-gauss-seidel"`` by one hybrid
+    l1-Gauss-Seidel sweep over L1_GAUSS_SEIDEL_BLOCKS blocks of rows before (rows forward) and one
+    after (rows backward: the transpose, so that the cycle stays symmetric). Then, and with
+    Gauss-Seidel on more than one thread, the fine residual is the threaded product (equal bit for
+    bit to scipy's); the coarse levels keep pyamg's Gauss-Seidel. :meth:`on_rows` gives the cycle a
+    later system's matrix as its fine level."""
 
     def __init__(self, a: sp.csr_matrix, smoother: str = "gauss-seidel"):
         if smoother not in SMOOTHERS:
@@ -75,26 +89,63 @@ class VCycle:
         finally:
             np.random.set_state(saved)
         self.levels = self.hierarchy.levels
-        self.fine = fk.CsrMatrix(self.levels[0].A) if smoother == "l1-jacobi" else None
-        self.l1_inverse = fk.csr_l1_inverse(self.fine) if self.fine is not None else None
+        self.smoother = smoother
+        self._set_fine_level(self.levels[0].A, self.levels[0].P, self.levels[0].R)
+        self._rows_of_prolongator: sp.csr_matrix | None = None  # the fine prolongator as on_rows slices it
+
+    def _set_fine_level(self, matrix: sp.csr_matrix, prolongator, restriction) -> None:
+        """The fine level's matrix, its prolongator and restriction, and the smoother's data on them."""
+        self.fine_matrix, self.fine_prolongator, self.fine_restriction = matrix, prolongator, restriction
+        # the fine residual is the threaded product on more than one thread (the same bits as scipy's, see
+        # cg_operator) and wherever a threaded smoother needs the matrix in the kernels' form anyway
+        threaded = self.smoother != "gauss-seidel" or fk.threads()[0] > 1
+        self.fine = fk.CsrMatrix(matrix) if threaded else None
+        if self.smoother == "l1-jacobi":
+            self.l1_inverse = fk.csr_l1_inverse(self.fine)
+        elif self.smoother == "l1-gauss-seidel":
+            self.block_rows = max(-(-self.fine.shape[0] // L1_GAUSS_SEIDEL_BLOCKS), 1)
+            self.l1_inverse = fk.csr_block_l1_inverse(self.fine, self.block_rows)
+
+    def on_rows(self, a: sp.csr_matrix, rows: np.ndarray) -> VCycle:
+        """This cycle with the system ``a`` over the unknowns ``rows`` (of the particles the hierarchy
+        was built on) as its fine level: ``a`` smoothed and its residual restricted by the rows
+        ``rows`` of the fine prolongator to the stored coarse levels. The same symmetric structure
+        as the cycle itself, so still a CG preconditioner, with only the coarse levels stale. A
+        hierarchy of one level, a direct solve of its own matrix, gives a new one on ``a``."""
+        if len(self.levels) == 1:
+            return VCycle(a, self.smoother)
+        if self._rows_of_prolongator is None:
+            self._rows_of_prolongator = sp.csr_matrix(self.levels[0].P)
+        cycle = copy.copy(self)
+        prolongator = self._rows_of_prolongator[rows]
+        cycle._set_fine_level(a, prolongator, prolongator.T.tocsr())
+        return cycle
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
         return self._cycle(0, np.ravel(b))
 
-    def _smooth(self, depth: int, level, x: np.ndarray, b: np.ndarray, smoother) -> np.ndarray:
-        if depth == 0 and self.fine is not None:
+    def _smooth(self, depth: int, matrix, x: np.ndarray, b: np.ndarray, after: bool) -> np.ndarray:
+        """The pre-smoothing of level ``depth`` (its matrix ``matrix``), or its post-smoothing where ``after``."""
+        if depth == 0 and self.smoother == "l1-jacobi":
             return fk.l1_jacobi(self.fine, self.l1_inverse, b, x, L1_JACOBI_SWEEPS)
-        smoother(level.A, x, b)
+        if depth == 0 and self.smoother == "l1-gauss-seidel":
+            return fk.l1_gauss_seidel(self.fine, self.l1_inverse, b, x, self.block_rows, reverse=after)
+        level = self.levels[depth]
+        (level.postsmoother if after else level.presmoother)(matrix, x, b)
         return x
 
     def _cycle(self, depth: int, b: np.ndarray) -> np.ndarray:
         level = self.levels[depth]
         if depth == len(self.levels) - 1:
             return self.hierarchy.coarse_solver(level.A, b)
-        x = self._smooth(depth, level, np.zeros_like(b), b, level.presmoother)
-        product = fk.csr_matvec(self.fine, x) if depth == 0 and self.fine is not None else level.A @ x
-        x += level.P @ self._cycle(depth + 1, level.R @ (b - product))
-        return self._smooth(depth, level, x, b, level.postsmoother)
+        if depth == 0:
+            matrix, prolongator, restriction = self.fine_matrix, self.fine_prolongator, self.fine_restriction
+        else:
+            matrix, prolongator, restriction = level.A, level.P, level.R
+        x = self._smooth(depth, matrix, np.zeros_like(b), b, after=False)
+        product = fk.csr_matvec(self.fine, x) if depth == 0 and self.fine is not None else matrix @ x
+        x += prolongator @ self._cycle(depth + 1, restriction @ (b - product))
+        return self._smooth(depth, matrix, x, b, after=True)
 
     def operator(self, shape: tuple[int, int]) -> spla.LinearOperator:
         return spla.LinearOperator(shape, matvec=self, dtype=np.float64)
@@ -107,9 +158,12 @@ class HierarchyCache:
     The hierarchy is built on the system over all ``size`` particles, with the rows of the
     particles that are not unknowns at that step replaced by the mean diagonal (so that a particle
     that becomes an unknown later is preconditioned at the right scale). A later system over the
-    unknowns ``rows`` is preconditioned by S^T M S, S the injection of ``rows`` into the ``size``
-    slots: symmetric positive definite whatever the rows, so CG still converges, only more slowly
-    as the flow departs from the step of the set-up.
+    unknowns ``rows`` is preconditioned, with ``reuse = "whole"``, by S^T M S, S the injection of
+    ``rows`` into the ``size`` slots: symmetric positive definite whatever the rows, so CG still
+    converges, only more slowly as the flow departs from the step of the set-up. With
+    ``reuse = "coarse-levels"`` the later system's own matrix is the fine level of the cycle
+    (VCycle.on_rows): only the coarse levels, reached through the rows ``rows`` of the fine
+    prolongator, are those of the set-up.
 
     The hierarchy is rebuilt once the iterations spent beyond those of the solve right after the
     set-up add up to the cost of a set-up (the rent-or-buy rule of online algorithms: what staleness
@@ -120,10 +174,13 @@ class HierarchyCache:
     ``amg`` rows). The hierarchy and the counters are part of the simulation's restart state.
     """
 
-    def __init__(self, size: int, setup_cost: float = 25.0, smoother: str = "gauss-seidel"):
+    def __init__(self, size: int, setup_cost: float = 25.0, smoother: str = "gauss-seidel", reuse: str = "whole"):
+        if reuse not in HIERARCHY_REUSES:
+            raise ValueError(f"ppe_hierarchy_reuse = {reuse!r}; choose one of {', '.join(HIERARCHY_REUSES)}")
         self.size = int(size)
         self.setup_cost = float(setup_cost)
         self.smoother = smoother
+        self.reuse = reuse
         self._hierarchy = None
         self._system: sp.csr_matrix | None = None
         self._baseline: int | None = None
@@ -135,6 +192,8 @@ class HierarchyCache:
         if self._hierarchy is None:
             self._set_up(padded_system(a, rows, self.size))
             self._baseline = None
+        if self.reuse == "coarse-levels":
+            return self._hierarchy.on_rows(a, rows).operator(a.shape)
         hierarchy, slots = self._hierarchy, np.zeros(self.size)
 
         def apply(v):
@@ -186,13 +245,24 @@ class HierarchyCache:
 
 
 def padded_system(a: sp.csr_matrix, rows: np.ndarray, size: int) -> sp.csr_matrix:
-    """a placed at ``rows`` of a size x size matrix whose other rows are the mean diagonal of a."""
+    """a placed at ``rows`` (distinct) of a size x size matrix whose other rows are the mean diagonal
+    of a, in canonical CSR form (each row's columns rising), filled slot by slot rather than through
+    a COO matrix, whose conversion sorts every row."""
+    rows = np.asarray(rows, dtype=np.int64)
     others = np.setdiff1d(np.arange(size), rows, assume_unique=True)
-    coo = a.tocoo()
     scale = float(a.diagonal().mean()) if a.shape[0] else 1.0
-    return sp.csr_matrix((np.concatenate([coo.data, np.full(others.size, scale)]),
-                          (np.concatenate([rows[coo.row], others]), np.concatenate([rows[coo.col], others]))),
-                         shape=(size, size))
+    lengths = np.ones(size, dtype=np.int64)
+    lengths[rows] = np.diff(a.indptr)
+    indptr = np.concatenate([[0], np.cumsum(lengths)])
+    indices = np.empty(indptr[-1], dtype=a.indices.dtype)
+    data = np.empty(indptr[-1])
+    # entry k of row i of a goes to the row's slot start plus its place k - a.indptr[i] in the row
+    placed = np.repeat(indptr[rows] - a.indptr[:-1], np.diff(a.indptr)) + np.arange(a.nnz)
+    indices[placed], data[placed] = rows[a.indices], a.data
+    indices[indptr[others]], data[indptr[others]] = others, scale
+    padded = sp.csr_matrix((data, indices, indptr), shape=(size, size))
+    padded.sort_indices()  # a no-op where a's rows were sorted and ``rows`` rises
+    return padded
 
 
 def add_to_diagonal(matrix: sp.csr_matrix, values: np.ndarray) -> None:
@@ -227,6 +297,16 @@ def relative_residual(a: sp.csr_matrix, x: np.ndarray, b: np.ndarray) -> float:
     return norm_r / norm_b if norm_b > 0.0 else norm_r
 
 
+def cg_operator(a: sp.csr_matrix) -> sp.csr_matrix | spla.LinearOperator:
+    """A as the CG multiplies by it: scipy's product on one OpenMP thread, the threaded product of
+    mps_sparse on more. Both sum each row in its stored order, so the iterates are the same bit for
+    bit; scipy's, with its 32-bit column indices, moves less memory and is the quicker on one thread."""
+    if fk.threads()[0] <= 1:
+        return a
+    matrix = fk.CsrMatrix(a)
+    return spla.LinearOperator(a.shape, matvec=lambda v: fk.csr_matvec(matrix, np.ravel(v)), dtype=np.float64)
+
+
 def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tolerance: float = 1e-9,
           max_iterations: int = 2000, guess: np.ndarray | None = None,
           compressibility_shift: float = 0.0, reuse: tuple[HierarchyCache, np.ndarray] | None = None,
@@ -235,9 +315,8 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
 
     ``reuse`` = (cache, rows): with ``amg``, the hierarchy of the cache preconditions the system,
     whose unknowns are the particles ``rows`` of the cache's particle set (and its smoother is the
-    cache's). The CG's products with the matrix are scipy's: the threaded product of mps_sparse
-    was slower at 2 threads than at 1 on the PPE's sizes here (benchmarks/compare.py with
-    ``--threads 2``)."""
+    cache's). The CG's products with the matrix are scipy's on one thread and the threaded product
+    of mps_sparse on more (:func:`cg_operator`): the same bits either way."""
     if solver not in SOLVERS:
         raise ValueError(f"ppe_solver = {solver!r}; choose one of {', '.join(SOLVERS)}")
     size = laplacian.shape[0]
@@ -274,7 +353,7 @@ def solve(laplacian: sp.csr_matrix, rhs: np.ndarray, solver: str = "direct", tol
         def count(_):
             counter["iterations"] += 1
 
-        x, status = spla.cg(a, b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
+        x, status = spla.cg(cg_operator(a), b, x0=guess, rtol=tolerance, atol=0.0, maxiter=max_iterations, M=preconditioner,
                             callback=count)
         iterations = counter["iterations"]
         if reuse is not None and solver == "amg":
