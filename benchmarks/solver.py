@@ -51,6 +51,9 @@ SCALING_DX = (0.005, 0.0025, 0.00125, 0.0007, 0.0004)
 #: the sparse direct solver's fill grows faster than N (SuperLU on the 2-D Eq. 6 matrix: 0.15 s
 #: at 7 k unknowns, measured); above this count one step would take minutes and several GB
 DIRECT_MAX_PARTICLES = 150_000
+DAM_BREAK = "dam-break-lobovsky"
+#: the 3-D point: the still box at about 100 k particles (fluid, walls and dummies)
+THREE_D_CASE, THREE_D_DX, THREE_D_STEPS = "hydrostatic-3d", 0.005, 20
 
 
 def resident_bytes() -> int:
@@ -80,9 +83,11 @@ def reorder_fluid(sim, order: str, cell: float) -> None:
 
 
 def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, preset: str = "cmps-hs",
-        order: str = "as-built") -> dict:
-    """Runs the dam break in this process, its fluid particles in ``order`` (reorder_fluid); cost
-    in us per particle-step (wall clock)."""
+        order: str = "as-built", case: str = DAM_BREAK) -> dict:
+    """Runs the built-in ``case`` (the dam break) in this process, its fluid particles in ``order``
+    (reorder_fluid); cost in us per particle-step (wall clock), and the mean row length of the
+    neighbour lists at the end (``neighbours``: the wide list, radius re_lap plus the skin;
+    ``near_neighbours``: re_n plus the skin)."""
     from mpsval.cases.builtin import builtin_case
     from mpsval.kernels import compiled as fk
     from mpsval.method.options import method_options
@@ -91,8 +96,7 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
     fk.set_threads(threads)
     before = resident_bytes()
     # cost is what is measured here; a particle thrown out of the domain is frozen and counted
-    sim = Simulation(builtin_case("dam-break-lobovsky"), method_options(preset, {"ppe_solver": solver}), dx,
-                     on_leave="deactivate")
+    sim = Simulation(builtin_case(case), method_options(preset, {"ppe_solver": solver}), dx, on_leave="deactivate")
     reorder_fluid(sim, order, sim.cache.wide_radius + sim.cache.skin)
     n = sim.particles.n
     phases = dict.fromkeys(PHASES, 0.0)
@@ -118,8 +122,10 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
         error, wall = str(failure), math.nan
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     per = 1e6 / (max(done, 1) * n)
+    lists, _ = sim.cache.get(sim.particles.pos)
     simulated = sim.time - simulated_from if done else math.nan
-    return {"preset": preset, "solver": solver, "threads": threads, "dx": dx, "n": n, "order": order, "steps": done,
+    return {"case": case, "dim": sim.dim, "preset": preset, "solver": solver, "threads": threads, "dx": dx, "n": n,
+            "order": order, "steps": done,
             "time": sim.time,
             "us": wall * per, "wall_per_simulated_s": wall / simulated,
             "steps_per_simulated_s": done / simulated, **{name: seconds * per for name, seconds in phases.items()},
@@ -127,14 +133,15 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
             "multigrid_setups": sim.hierarchy.setups - setups if not error else 0,
             # one set-up, per particle: what a rebuild of the hierarchy adds to the step it falls in
             "setup_us": 1e6 * sim.hierarchy.setup_seconds / max(sim.hierarchy.setups, 1) / n,
-            "bytes_per_particle": (peak - before) / n, "inactive": int(sim.inactive.sum()), "error": error}
+            "bytes_per_particle": (peak - before) / n, "inactive": int(sim.inactive.sum()),
+            "neighbours": lists.wide.indices.size / n, "near_neighbours": lists.near.indices.size / n, "error": error}
 
 
 def measure(solver: str, threads: int, steps: int, dx: float, warmup: int, preset: str = "cmps-hs",
-            order: str = "as-built") -> dict:
+            order: str = "as-built", case: str = DAM_BREAK) -> dict:
     """run() in a fresh interpreter (its own peak memory)."""
     command = [sys.executable, __file__, "--worker", solver, str(threads), str(steps), str(dx), str(warmup), preset,
-               order]
+               order, case]
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"benchmark worker failed: {' '.join(command)}\n{done.stderr}")
@@ -190,11 +197,14 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("reports/bench"))
     parser.add_argument("--ordering-dx", type=float, nargs="*", default=[SCALING_DX[-1]],
                         help="particle spacings at which the particle orders are compared (none: skip)")
-    parser.add_argument("--worker", nargs=7, help=argparse.SUPPRESS)
+    parser.add_argument("--three-d-dx", type=float, default=THREE_D_DX,
+                        help=f"particle spacing of the 3-D point ({THREE_D_CASE}; default {THREE_D_DX} m, about 100 k "
+                             "particles; 0: skip it)")
+    parser.add_argument("--worker", nargs=8, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        solver, threads, steps, dx, warmup, preset, order = args.worker
-        print(json.dumps(run(solver, int(threads), int(steps), float(dx), int(warmup), preset, order)))
+        solver, threads, steps, dx, warmup, preset, order, case = args.worker
+        print(json.dumps(run(solver, int(threads), int(steps), float(dx), int(warmup), preset, order, case)))
         return
 
     args.out.mkdir(parents=True, exist_ok=True)
@@ -228,6 +238,9 @@ def main() -> None:
     print("against the C++ MPS codes (8.6, 10.4, 12.2 us, 1 thread): "
           + ", ".join(f"{one / peer:.2f}x their cost" for peer in PEER_US))
     pd.DataFrame(dam).to_csv(args.out / "dam_break.csv", index=False)
+    if args.three_d_dx > 0:
+        three_d = compare_three_d(args.three_d_dx, args.warmup, dam[0])
+        pd.DataFrame(three_d).to_csv(args.out / "three_d.csv", index=False)
 
     scaling = []
     for dx in args.scaling_dx:
@@ -247,6 +260,25 @@ def main() -> None:
         pd.DataFrame(orderings).to_csv(args.out / "ordering.csv", index=False)
     write_netcdf(args.out / "bench.nc", dam, scaling)
     print(f"\nwrote {args.out / 'dam_break.csv'}, {args.out / 'scaling.csv'}, {args.out / 'bench.nc'}")
+
+
+def compare_three_d(dx: float, warmup: int, two_d: dict) -> list[dict]:
+    """The 3-D still box at ``dx`` (cmps-hs and the new preset, the multigrid solver, 1 thread):
+    cost per particle-step per phase, neighbours per particle and peak memory per particle, beside
+    the 2-D dam break's cmps-hs row of the same run (``two_d``)."""
+    rows = [measure("amg", 1, THREE_D_STEPS, dx, warmup, preset, case=THREE_D_CASE) for preset in ("cmps-hs", COST_PRESET)]
+    print(f"\n3-D: {THREE_D_CASE}, dx = {dx * 1e3:g} mm, {rows[0]['n']} particles, {THREE_D_STEPS} steps after {warmup} "
+          "warm-up steps (the water at rest: fewer list rebuilds than a flow); us per particle-step, against the 2-D dam "
+          f"break's cmps-hs at {two_d['n']} particles ({two_d['us']:.2f} us, {two_d['neighbours']:.0f} neighbours, "
+          f"{two_d['bytes_per_particle']:.0f} bytes per particle)")
+    columns = [("preset", "preset", "<28"), ("total", "us", ".2f"), *[(name, name, ".2f") for name in PHASES],
+               ("PPE it/step", "iterations", ".1f"), ("neighbours", "neighbours", ".1f"),
+               ("near neighbours", "near_neighbours", ".1f"), ("bytes/particle", "bytes_per_particle", ".0f")]
+    print_table(rows, columns)
+    for row in rows:
+        print(f"{row['preset']}: {row['us'] / two_d['us']:.2f}x the 2-D cost per particle-step, "
+              f"{row['neighbours'] / two_d['neighbours']:.2f}x its neighbours per particle")
+    return rows
 
 
 #: the new preset, whose cost the target bounds by 1.25 times that of cmps
