@@ -23,8 +23,8 @@ module mps_api
                            neighbour_count, concentration_gradient
   use mps_gradient_correction, only: correction_matrices, corrected_gradient
   use mps_laplacian_hl, only: hl_pair_weight, hl_coefficient, hl_normalised_coefficient, laplacian_hl
-  use mps_ppe, only: source_density, compression_source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
-                     fill_weighted_laplacian_matrix, defined_role_unknown => role_unknown, &
+  use mps_ppe, only: source_density, compression_source_density, source_hs, assemble_laplacian_matrix, &
+                     assemble_weighted_laplacian_matrix, defined_role_unknown => role_unknown, &
                      defined_role_dirichlet => role_dirichlet, defined_role_excluded => role_excluded
   use mps_boundary, only: ppe_role, ppe_role_counted, collision, neumann_wall_term, neumann_wall_term_weighted, &
                           solid_pressure, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
@@ -48,8 +48,8 @@ module mps_api
             api_neighbour_count, api_concentration_gradient
   public :: api_gradient_correction_matrices, api_corrected_gradient
   public :: api_hl_coefficient, api_hl_normalised_coefficient, api_laplacian_hl
-  public :: api_ppe_source_density, api_compression_source_density, api_ppe_source_hs, api_count_laplacian_matrix, api_fill_laplacian_matrix, &
-            api_fill_laplacian_matrix_hl
+  public :: api_ppe_source_density, api_compression_source_density, api_ppe_source_hs, api_laplacian_matrix, &
+            api_laplacian_matrix_hl
   public :: api_ppe_roles, api_ppe_roles_counted, api_collision, api_neumann_wall_term, api_neumann_wall_term_hl, &
             api_solid_pressure
   public :: api_error_compensating_source
@@ -372,40 +372,33 @@ contains
     integer(c_int64_t), intent(out) :: info
     call source_hs(dim, n, pos, u, nnz, offsets, indices, re, n0, rho, dt, rhs, info)
   end subroutine api_ppe_source_hs
-  !> Count pass of the Eq. 6 PPE matrix assembly (row offsets over the unknowns).
-  subroutine api_count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)
+  !> The Eq. 6 PPE matrix over the unknowns in one pass: CSR rows, then columns and values in
+  !> cols(1:row_ptr(nunknown)), vals(1:row_ptr(nunknown)) of capacity = nnz + nunknown slots, and the
+  !> Dirichlet right-hand-side part.
+  subroutine api_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
+                                  nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
     !f2py threadsafe
-    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, role(n), offsets(0:n), indices(nnz)
-    real(c_double), intent(in) :: pos(dim, n), re
-    integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), info
-    call count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)
-  end subroutine api_count_laplacian_matrix
-  !> Fill pass of the Eq. 6 PPE matrix assembly: columns, values, Dirichlet right-hand-side part.
-  subroutine api_fill_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
-                                       nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-    !f2py threadsafe
-    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, nnz_matrix, role(n), offsets(0:n), indices(nnz), &
-                                      row_ptr(0:nunknown)
+    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, capacity, role(n), offsets(0:n), indices(nnz)
     real(c_double), intent(in) :: pos(dim, n), p(n), re, n0, lambda
-    integer(c_int64_t), intent(out) :: cols(nnz_matrix)
-    real(c_double), intent(out) :: vals(nnz_matrix), dirichlet_term(nunknown)
+    integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), cols(capacity)
+    real(c_double), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(c_int64_t), intent(out) :: info
-    call fill_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
-                               nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-  end subroutine api_fill_laplacian_matrix
-  !> Fill pass of the HL PPE matrix (pair weights C re/r_ij^3; rows from api_count_laplacian_matrix).
-  subroutine api_fill_laplacian_matrix_hl(dim, n, pos, role, p, nnz, offsets, indices, re, coefficient, &
-                                          nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
+    call assemble_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
+                                   nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
+  end subroutine api_laplacian_matrix
+  !> The HL PPE matrix (pair weights C re/r_ij^3), laid out as api_laplacian_matrix's.
+  subroutine api_laplacian_matrix_hl(dim, n, pos, role, p, nnz, offsets, indices, re, coefficient, &
+                                     nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
     !f2py threadsafe
-    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, nnz_matrix, role(n), offsets(0:n), indices(nnz), &
-                                      row_ptr(0:nunknown)
+    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, capacity, role(n), offsets(0:n), indices(nnz)
     real(c_double), intent(in) :: pos(dim, n), p(n), re, coefficient
-    integer(c_int64_t), intent(out) :: cols(nnz_matrix)
-    real(c_double), intent(out) :: vals(nnz_matrix), dirichlet_term(nunknown)
+    integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), cols(capacity)
+    real(c_double), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(c_int64_t), intent(out) :: info
-    call fill_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, hl_pair_weight, &
-                                        coefficient, nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-  end subroutine api_fill_laplacian_matrix_hl
+    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, hl_pair_weight, &
+                                            coefficient, nunknown, capacity, row_ptr, cols, vals, dirichlet_term, &
+                                            info)
+  end subroutine api_laplacian_matrix_hl
 
   ! ---- mps_boundary: PPE roles, walls and collisions ---------------------------------------------
   !> PPE roles from particle kinds and the free-surface test n*_i < beta n0.

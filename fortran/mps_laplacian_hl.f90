@@ -1,5 +1,5 @@
 !> The higher-order Laplacian (HL) of Khayyer & Gotoh (2010) with the kernel of Eq. 9: its pair
-!> weight, which the PPE matrix (mps_ppe: fill_weighted_laplacian_matrix) and the Neumann wall
+!> weight, which the PPE matrix (mps_ppe: assemble_weighted_laplacian_matrix) and the Neumann wall
 !> term (mps_boundary: neumann_wall_term_weighted) take in place of w_ij so that the known wall
 !> part of a row is weighted as the row itself, its two constants and the scalar operator.
 !>

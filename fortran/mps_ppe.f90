@@ -13,7 +13,8 @@ module mps_ppe
 
   integer(i8), parameter, public :: role_unknown = 0_i8, role_dirichlet = 1_i8, role_excluded = 2_i8
 
-  public :: source_density, compression_source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, fill_weighted_laplacian_matrix
+  public :: source_density, compression_source_density, source_hs, assemble_laplacian_matrix, &
+            assemble_weighted_laplacian_matrix
 
 contains
 
@@ -65,111 +66,78 @@ contains
     end do
   end subroutine unknown_rows
 
-  !> Row offsets of the Laplacian matrix over the unknowns: each row holds its diagonal and one
-  !> entry per unknown neighbour with 0 < r_ij < re, where w (Eq. 9) and the HL weight re/r^3 are
-  !> positive, so one count serves either fill. A neighbour that is not
-  !> excluded and sits at the position of i (r_ij = 0, where w is infinite) returns
-  !> info_coincident, as the fill pass does.
-  subroutine count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)
-    integer(i8), intent(in) :: dim, n, nnz, nunknown
-    real(dp), intent(in) :: pos(dim, n), re
-    integer(i8), intent(in) :: role(n), offsets(0:n), indices(nnz)
-    integer(i8), intent(out) :: row_ptr(0:nunknown)
-    integer(i8), intent(out) :: info
-    integer(i8), allocatable :: row_of(:)
-    integer(i8) :: i, k, j, counted, row, row_info
-    real(dp) :: rij(max_dim), r
-
-    row_ptr = 0_i8
-    allocate(row_of(n))
-    call unknown_rows(n, role, row_of, counted, info)
-    if (info /= info_ok) return
-    if (counted /= nunknown) then
-      info = info_bad_role
-      return
-    end if
-    row_info = info_ok
-    !$omp parallel do schedule(static) private(k, j, rij, r, row) reduction(max:row_info)
-    do i = 1_i8, n
-      row = row_of(i)
-      if (row < 0_i8) cycle
-      row_ptr(row + 1_i8) = 1_i8
-      do k = offsets(i - 1_i8) + 1_i8, offsets(i)
-        j = indices(k) + 1_i8
-        if (role(j) == role_excluded) cycle
-        call pair_vector(dim, n, pos, i, j, rij, r)
-        if (r >= re) cycle
-        if (r == 0.0_dp) then
-          row_info = max(row_info, info_coincident)
-          cycle
-        end if
-        if (row_of(j) >= 0_i8) row_ptr(row + 1_i8) = row_ptr(row + 1_i8) + 1_i8
-      end do
-    end do
-    !$omp end parallel do
-    info = row_info
-    call running_sum(row_ptr)
-  end subroutine count_laplacian_matrix
-
   !> Entries of the Eq. 6 Laplacian matrix, 2 Ds / (n0 lambda) [w_ij (j /= i), -sum_j w_ij (j = i)],
   !> over the unknowns, and the Dirichlet part that moves to the right-hand side:
   !> dirichlet_term(row) = 2 Ds / (n0 lambda) sum_{j Dirichlet} w_ij p_j, so that
-  !> A p_unknown = rhs - dirichlet_term (fill_weighted_laplacian_matrix with the kernel weight).
-  subroutine fill_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
-                                   nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-    integer(i8), intent(in) :: dim, n, nnz, nunknown, nnz_matrix
+  !> A p_unknown = rhs - dirichlet_term (assemble_weighted_laplacian_matrix with the kernel weight).
+  subroutine assemble_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
+                                       nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
+    integer(i8), intent(in) :: dim, n, nnz, nunknown, capacity
     real(dp), intent(in) :: pos(dim, n), p(n), re, n0, lambda
-    integer(i8), intent(in) :: role(n), offsets(0:n), indices(nnz), row_ptr(0:nunknown)
-    integer(i8), intent(out) :: cols(nnz_matrix)
-    real(dp), intent(out) :: vals(nnz_matrix), dirichlet_term(nunknown)
+    integer(i8), intent(in) :: role(n), offsets(0:n), indices(nnz)
+    integer(i8), intent(out) :: row_ptr(0:nunknown), cols(capacity)
+    real(dp), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(i8), intent(out) :: info
-    call fill_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, kernel_pair_weight, &
-                                        2.0_dp * real(dim, dp) / (n0 * lambda), nunknown, nnz_matrix, row_ptr, &
-                                        cols, vals, dirichlet_term, info)
-  end subroutine fill_laplacian_matrix
+    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, kernel_pair_weight, &
+                                            2.0_dp * real(dim, dp) / (n0 * lambda), nunknown, capacity, row_ptr, &
+                                            cols, vals, dirichlet_term, info)
+  end subroutine assemble_laplacian_matrix
 
-  !> Entries of a Laplacian matrix with the pair weight f_ij = pair_weight(r_ij, re) (mps_weight's
+  !> A Laplacian matrix with the pair weight f_ij = pair_weight(r_ij, re) (mps_weight's
   !> kernel_pair_weight, w_ij of Eq. 9, for Eq. 6; mps_laplacian_hl's hl_pair_weight, re/r_ij^3,
   !> for HL), C [f_ij (j /= i), -sum_j f_ij (j = i)] over the unknowns, the diagonal summed over
   !> every neighbour that is not excluded, and the Dirichlet part that moves to the right-hand side,
   !> dirichlet_term(row) = C sum_{j Dirichlet} f_ij p_j, so that A p_unknown = rhs - dirichlet_term.
-  !> The sparsity (0 < r_ij < re) is that of count_laplacian_matrix for either weight. Columns come
-  !> out in the order of the neighbour rows; a row whose columns are not strictly ascending (an
-  !> unsorted or repeated neighbour row) returns info_unsorted_rows, so that the caller may declare
-  !> the CSR matrix sorted.
-  subroutine fill_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, pair_weight, coefficient, &
-                                            nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-    integer(i8), intent(in) :: dim, n, nnz, nunknown, nnz_matrix
+  !> A row holds its diagonal and one entry per unknown neighbour with 0 < r_ij < re, where either
+  !> weight is positive. Columns come out in the order of the neighbour rows; a row whose columns
+  !> are not strictly ascending (an unsorted or repeated neighbour row) returns info_unsorted_rows,
+  !> so that the caller may declare the CSR matrix sorted. A neighbour that is not excluded and sits
+  !> at the position of i (r_ij = 0, where f is infinite) returns info_coincident.
+  !>
+  !> One pass over the pairs, with no count pass before it: the row of the particle i with row
+  !> number r (0-based) is first written from slot offsets(i-1) + r + 1 on, room for its diagonal and
+  !> every neighbour (so that rows never overlap, capacity = nnz + nunknown), and the rows are then
+  !> moved down to their CSR offsets row_ptr. The matrix is cols(1:row_ptr(nunknown)),
+  !> vals(1:row_ptr(nunknown)); the slots beyond are left 0.
+  subroutine assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, pair_weight, &
+                                                coefficient, nunknown, capacity, row_ptr, cols, vals, &
+                                                dirichlet_term, info)
+    integer(i8), intent(in) :: dim, n, nnz, nunknown, capacity
     real(dp), intent(in) :: pos(dim, n), p(n), re, coefficient
     procedure(pair_weight_function) :: pair_weight
-    integer(i8), intent(in) :: role(n), offsets(0:n), indices(nnz), row_ptr(0:nunknown)
-    integer(i8), intent(out) :: cols(nnz_matrix)
-    real(dp), intent(out) :: vals(nnz_matrix), dirichlet_term(nunknown)
+    integer(i8), intent(in) :: role(n), offsets(0:n), indices(nnz)
+    integer(i8), intent(out) :: row_ptr(0:nunknown), cols(capacity)
+    real(dp), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(i8), intent(out) :: info
-    integer(i8), allocatable :: row_of(:)
-    integer(i8) :: i, k, j, counted, row, slot, diag_slot
+    integer(i8), allocatable :: row_of(:), row_start(:)
+    integer(i8) :: i, k, j, counted, row, start, slot, diag_slot, length
     real(dp) :: rij(max_dim), r, w, scale, diag, bc
     integer(i8) :: row_info
 
-    cols = 0_i8
-    vals = 0.0_dp
+    ! the slots are all written below (the matrix, then the zeros beyond it), but for an error
+    row_ptr = 0_i8
     dirichlet_term = 0.0_dp
-    allocate(row_of(n))
+    allocate(row_of(n), row_start(nunknown))
     call unknown_rows(n, role, row_of, counted, info)
-    if (info /= info_ok) return
-    if (counted /= nunknown .or. row_ptr(nunknown) /= nnz_matrix .or. row_ptr(0) /= 0_i8) then
+    if (info == info_ok .and. counted /= nunknown) info = info_bad_role
+    if (info == info_ok .and. (offsets(0) /= 0_i8 .or. offsets(n) /= nnz .or. capacity /= nnz + nunknown)) &
       info = info_bad_csr
+    if (info == info_ok .and. any(offsets(1:n) < offsets(0:n - 1_i8))) info = info_bad_csr
+    if (info /= info_ok) then
+      cols = 0_i8
+      vals = 0.0_dp
       return
     end if
     ! a local copy: the parallel region would otherwise reread the dummy argument at every pair
     scale = coefficient
     row_info = info_ok
-    !$omp parallel do schedule(static) private(k, j, rij, r, w, row, slot, diag_slot, diag, bc) &
+    !$omp parallel do schedule(static) private(k, j, rij, r, w, row, start, slot, diag_slot, diag, bc) &
     !$omp reduction(max:row_info)
     do i = 1_i8, n
       row = row_of(i)
       if (row < 0_i8) cycle
-      slot = row_ptr(row)
+      start = offsets(i - 1_i8) + row
+      slot = start
       diag_slot = -1_i8
       diag = 0.0_dp
       bc = 0.0_dp
@@ -193,10 +161,6 @@ contains
           diag_slot = slot
         end if
         slot = slot + 1_i8
-        if (slot > row_ptr(row + 1_i8)) then
-          row_info = max(row_info, info_bad_csr)
-          exit
-        end if
         cols(slot) = row_of(j)
         vals(slot) = scale * w
       end do
@@ -204,19 +168,37 @@ contains
         slot = slot + 1_i8
         diag_slot = slot
       end if
-      if (slot /= row_ptr(row + 1_i8)) then
-        row_info = max(row_info, info_bad_csr)
-        cycle
-      end if
       cols(diag_slot) = row
       vals(diag_slot) = -scale * diag
       dirichlet_term(row + 1_i8) = scale * bc
-      do slot = row_ptr(row) + 2_i8, row_ptr(row + 1_i8)
+      row_start(row + 1_i8) = start
+      row_ptr(row + 1_i8) = slot - start
+      do slot = start + 2_i8, start + row_ptr(row + 1_i8)
         if (cols(slot) <= cols(slot - 1_i8)) row_info = max(row_info, info_unsorted_rows)
       end do
     end do
     !$omp end parallel do
     info = row_info
-  end subroutine fill_weighted_laplacian_matrix
+    if (info /= info_ok) then
+      row_ptr = 0_i8
+      cols = 0_i8
+      vals = 0.0_dp
+      return
+    end if
+    call running_sum(row_ptr)
+    ! every row moves down (row_ptr(row) <= row_start(row + 1)) and the rows in order, so that a
+    ! forward copy never overwrites a slot still to be read
+    do row = 0_i8, nunknown - 1_i8
+      start = row_start(row + 1_i8)
+      if (start == row_ptr(row)) cycle
+      length = row_ptr(row + 1_i8) - row_ptr(row)
+      do k = 1_i8, length
+        cols(row_ptr(row) + k) = cols(start + k)
+        vals(row_ptr(row) + k) = vals(start + k)
+      end do
+    end do
+    cols(row_ptr(nunknown) + 1_i8:) = 0_i8
+    vals(row_ptr(nunknown) + 1_i8:) = 0.0_dp
+  end subroutine assemble_weighted_laplacian_matrix
 
 end module mps_ppe

@@ -196,9 +196,9 @@ def test_kernel_info_codes_become_exceptions():
         fk.Neighbours(np.array([0, 1, 2], dtype=np.int64), np.array([1, 7], dtype=np.int64), 1.0)
 
 
-def test_coincident_particles_are_caught_by_the_matrix_count_pass():
-    # two unknown particles at the same position: refused by the count pass of the Eq. 6 matrix
-    # with info 4, not later by the fill pass as an inconsistent CSR matrix
+def test_coincident_particles_are_caught_by_the_matrix_assembly():
+    # two unknown particles at the same position: refused by the Eq. 6 matrix assembly with info 4,
+    # not as an inconsistent CSR matrix
     pos = perturbed_lattice(2, 6, 0.1, seed=4)
     pos[7] = pos[8]
     nbrs = fk.neighbours(pos, 3.1)
@@ -206,10 +206,10 @@ def test_coincident_particles_are_caught_by_the_matrix_count_pass():
     role = np.zeros(len(pos), dtype=np.int64)
     with pytest.raises(fk.KernelError, match="same position") as caught:
         fk.laplacian_matrix(pos, role, np.zeros(len(pos)), nbrs, 3.1, n0, lam)
-    assert (caught.value.kernel, caught.value.info) == ("count_laplacian_matrix", INFO_COINCIDENT)
+    assert (caught.value.kernel, caught.value.info) == ("laplacian_matrix", INFO_COINCIDENT)
 
 
-def test_unsorted_neighbour_row_is_caught_by_the_matrix_fill_pass():
+def test_unsorted_neighbour_row_is_caught_by_the_matrix_assembly():
     # scipy is told that the matrix rows are sorted: a neighbour row in descending order must be refused
     pos = perturbed_lattice(2, 6, 0.1, seed=4)
     nbrs = fk.neighbours(pos, 3.1)
@@ -224,4 +224,4 @@ def test_unsorted_neighbour_row_is_caught_by_the_matrix_fill_pass():
     descending = fk.Neighbours(nbrs.offsets, indices, nbrs.radius)
     with pytest.raises(fk.KernelError, match="ascending") as caught:
         fk.laplacian_matrix(pos, role, p, descending, 3.1, n0, lam)
-    assert (caught.value.kernel, caught.value.info) == ("fill_laplacian_matrix", INFO_UNSORTED_ROWS)
+    assert (caught.value.kernel, caught.value.info) == ("laplacian_matrix", INFO_UNSORTED_ROWS)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import perturbed_lattice
 
 from mpsval.kernels import compiled as fk
 from mpsval.kernels import twins as ref
@@ -116,6 +117,26 @@ def test_laplacian_matrix(setup):
     sub = fk.neighbours(np.ascontiguousarray(cloud["pos"][kept]), nbrs.radius)
     lap = fk.laplacian(np.ascontiguousarray(cloud["pos"][kept]), np.ascontiguousarray(p_in_ppe[kept]), sub, re, n0, lam)
     assert_close(matrix @ cloud["p"][unknown] + dirichlet, lap[unknown[kept]])
+
+
+@pytest.mark.parametrize("assembly", ["laplacian_matrix", "laplacian_matrix_hl"])
+def test_matrix_rows_that_fill_their_room_match_the_twin(assembly):
+    # every particle an unknown and the list cut at re: the rows of the interior hold every
+    # neighbour and the diagonal, all the room the one-pass assembly sets apart for a row, so that
+    # rows written one slot too far apart would overwrite each other
+    pos = perturbed_lattice(2, 8, 0.1, seed=3)
+    nbrs = fk.neighbours(pos, 3.1)
+    role = np.zeros(len(pos), dtype=np.int64)
+    p = np.random.default_rng(5).normal(size=len(pos))
+    n0, lam = fk.reference_lattice(2, 3.1)
+    constants = (n0, lam) if assembly == "laplacian_matrix" else (1.0,)
+    matrix, dirichlet = getattr(fk, assembly)(pos, role, p, nbrs, 3.1, *constants)
+    matrix_ref, dirichlet_ref = getattr(ref, assembly)(pos, role, p, nbrs, 3.1, *constants)
+    assert np.count_nonzero(np.diff(matrix_ref.indptr) == np.diff(nbrs.offsets) + 1) > 0, "no row fills its room"
+    np.testing.assert_array_equal(matrix.indptr, matrix_ref.indptr)
+    np.testing.assert_array_equal(matrix.indices, matrix_ref.indices)
+    assert_close(matrix.data, matrix_ref.data)
+    np.testing.assert_array_equal(dirichlet, dirichlet_ref)
 
 
 def test_matrix_is_symmetric_and_dominant(setup):

@@ -272,23 +272,24 @@ def laplacian_matrix(pos, role, p, nbrs: Neighbours, re, n0, lam) -> tuple[sp.cs
     order), and the Dirichlet part ``2Ds/(n0 lambda) sum_{j Dirichlet} w_ij p_j`` of each row,
     to be subtracted from the right-hand side. Excluded particles (role 2) take no part.
 
-    Coincident particles are refused by the count pass (info 4); a neighbour row that is not
-    strictly ascending by the fill pass (info 9), since the matrix is declared sorted to scipy."""
-    return _laplacian_matrix("fill_laplacian_matrix", pos, role, p, nbrs, re, n0=n0, lam=lam)
+    Coincident particles are refused (info 4), and so is a neighbour row that is not strictly
+    ascending (info 9), since the matrix is declared sorted to scipy."""
+    return _laplacian_matrix("laplacian_matrix", pos, role, p, nbrs, re, n0=n0, lam=lam)
 
 
-def _laplacian_matrix(fill: str, pos, role, p, nbrs: Neighbours, re, **constants):
-    """Count pass, then the fill pass ``fill`` with its ``constants``: the CSR matrix over the
-    unknowns and the Dirichlet part of each row (see :func:`laplacian_matrix`)."""
+def _laplacian_matrix(kernel: str, pos, role, p, nbrs: Neighbours, re, **constants):
+    """The one-pass assembly ``kernel`` with its ``constants``: the CSR matrix over the unknowns and
+    the Dirichlet part of each row (see :func:`laplacian_matrix`)."""
     pos, re = _calls.operator_inputs(pos, nbrs, re)
     n = pos.shape[0]
-    common = _calls.checked({"role": role}, n, None, {"pos": pos.T, "re": re, **_calls.csr(nbrs)})
-    checked = _calls.checked({"p": p, **constants}, n, None)
-    nunknown = common["nunknown"] = int(np.count_nonzero(common["role"] == ROLE_UNKNOWN))
-    row_ptr = _calls.call("count_laplacian_matrix", **common)
-    cols, vals, dirichlet_term = _calls.call(fill, nnz_matrix=int(row_ptr[-1]), row_ptr=row_ptr, **checked, **common)
-    matrix = sp.csr_matrix((vals, cols, row_ptr), shape=(nunknown, nunknown))
-    # promised to scipy because the fill pass returns INFO_UNSORTED_ROWS unless every row's columns rise strictly
+    arguments = _calls.checked({"role": role, "p": p, **constants}, n, None,
+                               {"pos": pos.T, "re": re, **_calls.csr(nbrs)})
+    nunknown = arguments["nunknown"] = int(np.count_nonzero(arguments["role"] == ROLE_UNKNOWN))
+    # room for every pair and each diagonal: the kernel writes the rows apart and then closes them up
+    row_ptr, cols, vals, dirichlet_term = _calls.call(kernel, capacity=nbrs.nnz + nunknown, **arguments)
+    size = int(row_ptr[-1])
+    matrix = sp.csr_matrix((vals[:size], cols[:size], row_ptr), shape=(nunknown, nunknown))
+    # promised to scipy because the kernel returns INFO_UNSORTED_ROWS unless every row's columns rise strictly
     matrix.has_sorted_indices = True
     return matrix, dirichlet_term
 
@@ -385,9 +386,9 @@ def laplacian_hl(pos, phi, nbrs: Neighbours, re, coefficient) -> np.ndarray:
 
 def laplacian_matrix_hl(pos, role, p, nbrs: Neighbours, re, coefficient) -> tuple[sp.csr_matrix, np.ndarray]:
     """:func:`laplacian_matrix` with the HL pair weights C re/r_ij^3 in place of 2Ds/(n0 lambda) w_ij
-    (the same assembly routine, fill_weighted_laplacian_matrix); the Dirichlet part is
+    (the same assembly routine, assemble_weighted_laplacian_matrix); the Dirichlet part is
     ``C sum_{j Dirichlet} re/r_ij^3 p_j``."""
-    return _laplacian_matrix("fill_laplacian_matrix_hl", pos, role, p, nbrs, re, coefficient=coefficient)
+    return _laplacian_matrix("laplacian_matrix_hl", pos, role, p, nbrs, re, coefficient=coefficient)
 
 
 def neumann_wall_term_hl(pos, particle_kind, gravity, rho, nbrs: Neighbours, re, coefficient) -> np.ndarray:

@@ -98,7 +98,7 @@ def test_coincident_particles_return_the_info_code():
     assert (caught.value.kernel, caught.value.info) == ("laplacian_hl", INFO_COINCIDENT)
     with pytest.raises(fk.KernelError, match="same position") as caught:
         fk.laplacian_matrix_hl(pos, np.zeros(n, dtype=np.int64), np.zeros(n), nbrs, 3.1, coefficient)
-    assert (caught.value.kernel, caught.value.info) == ("count_laplacian_matrix", INFO_COINCIDENT)
+    assert (caught.value.kernel, caught.value.info) == ("laplacian_matrix_hl", INFO_COINCIDENT)
     kind = np.zeros(n, dtype=np.int64)
     kind[8] = 1  # a wall particle on top of a fluid one
     with pytest.raises(fk.KernelError, match="same position") as caught:
