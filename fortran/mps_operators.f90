@@ -195,7 +195,15 @@ contains
     logical :: inside
 
     allocate(p_hat(n))
-    call minimum_neighbour_pressure(dim, n, pos, p, nnz, offsets, indices, re, p_hat, info)
+    if (h /= 0.0_dp) then
+      call minimum_neighbour_pressure(dim, n, pos, p, nnz, offsets, indices, re, p_hat, info)
+    else
+      ! the forms without p-hat skip its pass over the pairs: h (p-hat_i + s p-hat_j) is a zero
+      ! either way, and a pair term that differs in the sign of a zero leaves the sum as it was (a
+      ! sum that starts at +0 is never -0), so that the gradient is the one the pass would give
+      p_hat = 0.0_dp
+      info = info_ok
+    end if
     !$omp parallel do schedule(static) private(k, j, rij, r, acc, dp_ij, inside) reduction(max:info)
     do i = 1_i8, n
       acc = 0.0_dp
