@@ -169,8 +169,8 @@ def test_neighbour_cache_rebuilds_exactly_when_a_particle_moved_half_the_skin():
     from conftest import perturbed_lattice
 
     pos = perturbed_lattice(2, 12, 0.2, seed=7)
-    wide, near, skin, n_pressure = 4.0, 2.1, 0.5, 100
-    cache = NeighbourCache(wide, near, skin, n_pressure)
+    wide, near, skin, n_pressure, n_fluid = 4.0, 2.1, 0.5, 100, 80
+    cache = NeighbourCache(wide, near, skin, n_pressure, n_fluid)
     rng = np.random.default_rng(11)
     anchor, decisions = None, []
     for step in range(40):
@@ -194,6 +194,11 @@ def test_neighbour_cache_rebuilds_exactly_when_a_particle_moved_half_the_skin():
                 assert len(rows) == count
                 for i in range(count):
                     np.testing.assert_array_equal(rows[i], truth[i])
+            # the fluid's rows of the wide list, the others empty
+            truth, rows = brute_force(pos, wide + skin), as_rows(lists.fluid_wide)
+            assert len(rows) == len(pos)
+            for i in range(len(pos)):
+                np.testing.assert_array_equal(rows[i], truth[i] if i < n_fluid else [])
         for got, radius, count in ((lists.wide, wide, len(pos)), (lists.near, near, len(pos)),
                                    (lists.pressure, near, n_pressure)):
             truth = brute_force(pos[:count], radius)

@@ -223,7 +223,7 @@ def test_a_moving_block_is_layered_on_its_own_and_marked():
 def test_neighbour_cache_rebuilds_when_only_a_wall_moves():
     case = parse_case(tank_case(PISTON))
     part = build(case, 0.01, 3)
-    cache = NeighbourCache(0.04, 0.021, 0.01, part.n_pressure)
+    cache = NeighbourCache(0.04, 0.021, 0.01, part.n_pressure, part.n_fluid)
     cache.get(part.pos)
     moved = part.pos.copy()
     moved[part.moving_block == 0, 0] += 0.4 * 0.01

@@ -20,6 +20,15 @@ def restricted(nbrs: fk.Neighbours, rows: np.ndarray, neighbours: np.ndarray) ->
                          nbrs.radius)
 
 
+def leading_rows(nbrs: fk.Neighbours, count: int) -> fk.Neighbours:
+    """``nbrs`` with the rows from ``count`` on left empty. The pairs of the first ``count`` rows are
+    the first entries of the CSR arrays, so that the indices are a view of those of ``nbrs``."""
+    end = nbrs.offsets[count]
+    offsets = nbrs.offsets.copy()
+    offsets[count + 1:] = end
+    return fk.Neighbours(offsets, nbrs.indices[:end], nbrs.radius)
+
+
 def within_rings(nbrs: fk.Neighbours, seeds: np.ndarray, rings: int) -> np.ndarray:
     """The particles at most ``rings`` neighbour hops from one where ``seeds`` is True."""
     reached = seeds.copy()
@@ -34,11 +43,14 @@ class NeighbourLists:
     """The lists of one step: ``wide`` over all particles for the Laplacian radius, ``near`` over
     all particles and ``pressure`` over the pressure particles for the shorter radius of the
     number density and the gradient (a list cut to the radius an operator uses saves it from
-    visiting the pairs it would discard: about 3 in 4 at re = 2.1 l0 against 4.0 l0)."""
+    visiting the pairs it would discard: about 3 in 4 at re = 2.1 l0 against 4.0 l0), and
+    ``fluid_wide``, ``wide`` with the rows of the solids left empty, for the terms that move the fluid
+    alone (the viscous term of the prediction)."""
 
     wide: fk.Neighbours
     near: fk.Neighbours
     pressure: fk.Neighbours
+    fluid_wide: fk.Neighbours
 
 
 class NeighbourCache:
@@ -52,11 +64,12 @@ class NeighbourCache:
                 "particle has moved half of it); results do not depend on it", 0.0, 2.0),
     )
 
-    def __init__(self, wide_radius: float, near_radius: float, skin: float, n_pressure: int):
+    def __init__(self, wide_radius: float, near_radius: float, skin: float, n_pressure: int, n_fluid: int):
         self.wide_radius = wide_radius
         self.near_radius = near_radius
         self.skin = skin
         self.n_pressure = n_pressure
+        self.n_fluid = n_fluid
         self._lists: NeighbourLists | None = None
         self._anchor: np.ndarray | None = None
 
@@ -67,7 +80,8 @@ class NeighbourCache:
         wide = fk.neighbours(pos, self.wide_radius + self.skin)
         near_radius = self.near_radius + self.skin
         near = fk.sublist(pos, wide, near_radius) if near_radius < wide.radius else wide
-        self._lists = NeighbourLists(wide, near, fk.sublist(pos, near, near_radius, self.n_pressure))
+        self._lists = NeighbourLists(wide, near, fk.sublist(pos, near, near_radius, self.n_pressure),
+                                     leading_rows(wide, self.n_fluid))
         self._anchor = pos.copy()
         return self._lists, True
 
@@ -76,4 +90,4 @@ class NeighbourCache:
         return bool(displacement2 > (0.5 * self.skin) ** 2)
 
     def fresh(self) -> NeighbourCache:
-        return NeighbourCache(self.wide_radius, self.near_radius, self.skin, self.n_pressure)
+        return NeighbourCache(self.wide_radius, self.near_radius, self.skin, self.n_pressure, self.n_fluid)

@@ -151,7 +151,7 @@ class Simulation:
                                    Fluid(case.rho, case.nu, self.velocity_scale, fluid_height, wall_acceleration))
         self.pressure_solve = PressureSolve(options, self.n_pressure)
         self.cache = NeighbourCache(max(self.lattice.re_n, self.lattice.re_lap), self.lattice.re_n,
-                                    options.neighbour_skin_over_l0 * dx, self.n_pressure)
+                                    options.neighbour_skin_over_l0 * dx, self.n_pressure, self.n_fluid)
         self.probes = ProbeSet.create(case.gauges, self.particles.pos, self.particles.kind, dx)
         #: the impacted wall's measures (mpsval.method.wall_profile), where the case declares the wall
         self.wall_probe = WallProbe.create(case.wall_profile, dx) if case.wall_profile is not None else None
@@ -233,10 +233,11 @@ class Simulation:
                          timer.seconds)
 
     def predict(self, lists: NeighbourLists, dt: float, time_new: float) -> tuple[np.ndarray, np.ndarray]:
-        """(r*, u*) of Eq. 20, the moving walls placed at the end of the step."""
+        """(r*, u*) of Eq. 20, the moving walls placed at the end of the step; the viscous term over the
+        fluid's rows alone, the solids' being of no use."""
         part, nf = self.particles, self.n_fluid
         vel_star = part.vel.copy()
-        visc = self.stages.viscosity.term(part.pos, part.vel, lists.wide)
+        visc = self.stages.viscosity.term(part.pos, part.vel, lists.fluid_wide)
         vel_star[:nf] += dt * (self.stages.body_force.prediction_gravity(self.gravity) + visc[:nf])
         pos_star = part.pos.copy()
         pos_star[:nf] += dt * vel_star[:nf]
