@@ -99,8 +99,7 @@ contains
     integer(i8), intent(in) :: ncell(3), cell_of(n), cell_start(0:), cell_particles(n)
     integer(i8), intent(inout) :: found(:)
     integer(i8), intent(out) :: nfound, run_end(27), nrun
-    integer(i8) :: cc(3), lo(3), hi(3), cx, cy, cz, c, k, j, a
-    real(dp) :: d2, dx
+    integer(i8) :: cc(3), lo(3), hi(3), cx, cy, cz, c, k, j
 
     c = cell_of(i)
     cc(1) = mod(c, ncell(1))
@@ -117,12 +116,7 @@ contains
           do k = cell_start(c) + 1_i8, cell_start(c + 1_i8)
             j = cell_particles(k)
             if (j == i) cycle
-            d2 = 0.0_dp
-            do a = 1_i8, dim
-              dx = pos(a, j) - pos(a, i)
-              d2 = d2 + dx * dx
-            end do
-            if (d2 <= radius2) then
+            if (squared_distance(dim, n, pos, i, j) <= radius2) then
               nfound = nfound + 1_i8
               if (nfound <= size(found, kind=i8)) found(nfound) = j - 1_i8
             end if
@@ -133,6 +127,22 @@ contains
       end do
     end do
   end subroutine gather_row
+
+  !> |r_j - r_i|^2, summed in component order; dim is 2 or 3 (build_cells checks it). Written out
+  !> per dimension rather than as a loop over the components, whose trip count the candidate loop
+  !> would otherwise test at every candidate.
+  pure real(dp) function squared_distance(dim, n, pos, i, j) result(d2)
+    integer(i8), intent(in) :: dim, n, i, j
+    real(dp), intent(in) :: pos(dim, n)
+    real(dp) :: dx, dy, dz
+    dx = pos(1, j) - pos(1, i)
+    dy = pos(2, j) - pos(2, i)
+    d2 = dx * dx + dy * dy
+    if (dim == 3_i8) then
+      dz = pos(3, j) - pos(3, i)
+      d2 = d2 + dz * dz
+    end if
+  end function squared_distance
 
   !> Neighbour counts as CSR offsets: offsets(i) - offsets(i-1) = number of j /= i with
   !> |r_j - r_i| <= radius (the support of the kernel of Eq. 9, boundary included).
@@ -229,7 +239,7 @@ contains
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
         j = indices(k) + 1_i8
         if (j <= m) then
-          if (sum((pos(:, j) - pos(:, i))**2) <= radius2) kept = kept + 1_i8
+          if (squared_distance(dim, n, pos, i, j) <= radius2) kept = kept + 1_i8
         end if
       end do
       sub_offsets(i) = kept
@@ -264,7 +274,7 @@ contains
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
         j = indices(k) + 1_i8
         if (j > m) cycle
-        if (sum((pos(:, j) - pos(:, i))**2) > radius2) cycle
+        if (squared_distance(dim, n, pos, i, j) > radius2) cycle
         slot = slot + 1_i8
         if (slot > sub_offsets(i)) then
           row_info = info_bad_csr
