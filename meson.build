@@ -1,7 +1,7 @@
 project('mpsval', 'c', 'fortran',
   version: '0.1.0',
   meson_version: '>=1.4',
-  default_options: ['buildtype=release', 'b_ndebug=if-release', 'warning_level=1'],
+  default_options: ['buildtype=release', 'b_ndebug=if-release', 'warning_level=1', 'b_lto=true'],
 )
 
 py = import('python').find_installation(pure: false)

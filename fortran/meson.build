@@ -23,8 +23,11 @@ concern_modules = files(
   'mps_api.f90',
 )
 
-# gfortran's names; another compiler gets whichever of them it understands
-fortran_flags = meson.get_compiler('fortran').get_supported_arguments(['-fimplicit-none', '-ffree-line-length-none'])
+# gfortran's names; another compiler gets whichever of them it understands. The extension is a shared
+# object, whose exported procedures gcc calls out of line unless told that they are not interposed: with
+# -fno-semantic-interposition, and LTO across the modules (b_lto in meson.build), the pair helpers of the
+# operator loops (pair_in_support, pair_vector, weight) are inlined into them
+fortran_flags = meson.get_compiler('fortran').get_supported_arguments(['-fimplicit-none', '-ffree-line-length-none', '-fno-semantic-interposition'])
 
 py.extension_module('_kernels',
   [concern_modules, kernels_source, meson.project_source_root() / incdir_f2py / 'fortranobject.c'],
