@@ -73,7 +73,8 @@ contains
   !> sits at p_s; Eq. 14 gets (p_i - p-hat_i)(-d_i); Eq. 14 without p-hat gets (p_i + p_s)(-d_i),
   !> which cancels its spurious p_i d_i, the outward push at a support deficit. With these, the
   !> gradient of the truncated cloud plus the term equals the gradient with the atmosphere's
-  !> particles present wherever the full support is point-symmetric.
+  !> particles present wherever the full support is point-symmetric. A row whose term is zero
+  !> whatever its pairs (m_i = 0 and h s = 0) is not visited, nor its coincident pairs reported.
   subroutine space_potential_gradient(dim, n, pos, p, receives, nnz, offsets, indices, re, n0, own_weight, &
                                       minimum_weight, p_s, term, info)
     integer(i8), intent(in) :: dim, n, nnz
@@ -96,6 +97,12 @@ contains
     !$omp parallel do schedule(static) private(k, j, rij, r, e, deficit, lowered, void_factor, inside) &
     !$omp reduction(max:info)
     do i = 1_i8, n
+      ! a row that receives nothing has no term but the lowering part, which h s = 0 weighs by 0 (a
+      ! signed zero before, which leaves the gradient it is added to as it was)
+      if (receives(i) == 0_i8 .and. minimum_weight * own_weight == 0.0_dp) then
+        term(:, i) = 0.0_dp
+        cycle
+      end if
       deficit = 0.0_dp
       lowered = 0.0_dp
       do k = offsets(i - 1_i8) + 1_i8, offsets(i)
