@@ -14,7 +14,7 @@ module mps_api
                        defined_info_coincident => info_coincident, defined_info_bad_csr => info_bad_csr, &
                        defined_info_grid_too_large => info_grid_too_large, defined_info_bad_size => info_bad_size, &
                        defined_info_bad_role => info_bad_role, defined_info_unsorted_rows => info_unsorted_rows
-  use mps_weight, only: weight, kernel_pair_weight, reference_lattice, lattice_inverse_distance_sum, &
+  use mps_weight, only: weight, pair_weight_kernel, pair_weight_hl, reference_lattice, lattice_inverse_distance_sum, &
                         lattice_neighbour_count
   use mps_neighbours, only: count_neighbours, fill_neighbours, count_sublist, fill_sublist
   use mps_operators, only: number_density, gradient_standard, gradient_cmps, gradient_cmps_corrected, &
@@ -22,7 +22,7 @@ module mps_api
                            viscous_sbv_normalised, number_density_rate, number_density_rate_normalised, &
                            neighbour_count, concentration_gradient
   use mps_gradient_correction, only: correction_matrices, corrected_gradient
-  use mps_laplacian_hl, only: hl_pair_weight, hl_coefficient, hl_normalised_coefficient, laplacian_hl
+  use mps_laplacian_hl, only: hl_coefficient, hl_normalised_coefficient, laplacian_hl
   use mps_ppe, only: source_density, compression_source_density, source_hs, assemble_laplacian_matrix, &
                      assemble_weighted_laplacian_matrix, defined_role_unknown => role_unknown, &
                      defined_role_dirichlet => role_dirichlet, defined_role_excluded => role_excluded
@@ -395,7 +395,7 @@ contains
     integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), cols(capacity)
     real(c_double), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(c_int64_t), intent(out) :: info
-    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, hl_pair_weight, &
+    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, pair_weight_hl, &
                                             coefficient, nunknown, capacity, row_ptr, cols, vals, dirichlet_term, &
                                             info)
   end subroutine api_laplacian_matrix_hl
@@ -446,7 +446,7 @@ contains
     real(c_double), intent(out) :: term(n)
     integer(c_int64_t), intent(out) :: info
     call neumann_wall_term_weighted(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, &
-                                    hl_pair_weight, coefficient, term, info)
+                                    pair_weight_hl, coefficient, term, info)
   end subroutine api_neumann_wall_term_hl
   !> Solid-particle pressure by hydrostatic extrapolation from the fluid neighbours (g per particle).
   subroutine api_solid_pressure(dim, n, pos, p, particle_kind, gravity, rho, nnz, offsets, indices, re, p_out, info)
@@ -526,7 +526,7 @@ contains
     real(c_double), intent(in) :: pos(dim, n), re, lattice_sum
     real(c_double), intent(out) :: void(n)
     integer(c_int64_t), intent(out) :: info
-    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, kernel_pair_weight, lattice_sum, void, info)
+    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, pair_weight_kernel, lattice_sum, void, info)
   end subroutine api_void_weight
   !> The same with the HL pair weights re/r_ij^3: max(S_HL - sum_j re/r_ij^3, 0).
   subroutine api_void_weight_hl(dim, n, pos, surface, nnz, offsets, indices, re, lattice_sum, void, info)
@@ -535,7 +535,7 @@ contains
     real(c_double), intent(in) :: pos(dim, n), re, lattice_sum
     real(c_double), intent(out) :: void(n)
     integer(c_int64_t), intent(out) :: info
-    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, hl_pair_weight, lattice_sum, void, info)
+    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, pair_weight_hl, lattice_sum, void, info)
   end subroutine api_void_weight_hl
   !> S_HL = sum re/r^3 over the reference-lattice points 0 < r < re (spacing l0).
   subroutine api_lattice_hl_weight_sum(dim, re_over_l0, l0, total, info)
@@ -544,7 +544,7 @@ contains
     real(c_double), intent(in) :: re_over_l0, l0
     real(c_double), intent(out) :: total
     integer(c_int64_t), intent(out) :: info
-    call lattice_pair_weight_sum(dim, re_over_l0, l0, hl_pair_weight, total, info)
+    call lattice_pair_weight_sum(dim, re_over_l0, l0, pair_weight_hl, total, info)
   end subroutine api_lattice_hl_weight_sum
   !> V_flat: the Eq. 9 weight sum of the lattice points above a particle on a flat lattice surface.
   subroutine api_lattice_surface_void_density(dim, re_over_l0, flat, info)

@@ -3,7 +3,7 @@ module mps_boundary
   use mps_kinds, only: dp, i8, max_dim, info_ok, info_coincident
   use mps_ppe, only: role_unknown, role_dirichlet, role_excluded
   use mps_operators, only: pair_in_support, pair_vector
-  use mps_weight, only: weight, pair_weight_function, kernel_pair_weight
+  use mps_weight, only: weight, pair_weight, pair_weight_kernel
   implicit none
   private
 
@@ -99,20 +99,20 @@ contains
     real(dp), intent(out) :: term(n)
     integer(i8), intent(out) :: info
     call neumann_wall_term_weighted(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, &
-                                    kernel_pair_weight, 2.0_dp * real(dim, dp) / (n0 * lambda), term, info)
+                                    pair_weight_kernel, 2.0_dp * real(dim, dp) / (n0 * lambda), term, info)
   end subroutine neumann_wall_term
 
   !> The Neumann wall term of a Laplacian row with the pair weight f_ij of the matrix
-  !> (pair_weight: kernel_pair_weight, w_ij, for Eq. 6; hl_pair_weight, re/r_ij^3, for HL) and its constant C:
+  !> (mps_weight's pair_weight of weight_form: pair_weight_kernel, w_ij, for Eq. 6; pair_weight_hl,
+  !> re/r_ij^3, for HL) and its constant C:
   !> term_i = C sum_{j solid} f_ij rho g_j . (r_j - r_i) for fluid i, 0 for solid i (g_j as in
   !> neumann_wall_term). With the weight and
   !> C of the matrix, a hydrostatic field satisfies the fluid rows exactly as it satisfies the
   !> Laplacian over all particles.
   subroutine neumann_wall_term_weighted(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, &
-                                        pair_weight, coefficient, term, info)
-    integer(i8), intent(in) :: dim, n, nnz
+                                        weight_form, coefficient, term, info)
+    integer(i8), intent(in) :: dim, n, nnz, weight_form
     real(dp), intent(in) :: pos(dim, n), gravity(dim, n), rho, re, coefficient
-    procedure(pair_weight_function) :: pair_weight
     integer(i8), intent(in) :: particle_kind(n), offsets(0:n), indices(nnz)
     real(dp), intent(out) :: term(n)
     integer(i8), intent(out) :: info
@@ -129,7 +129,7 @@ contains
           j = indices(k) + 1_i8
           if (particle_kind(j) == kind_fluid) cycle
           call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
-          if (inside) acc = acc + pair_weight(r, re) * rho * sum(gravity(:, j) * rij(:dim))
+          if (inside) acc = acc + pair_weight(weight_form, r, re) * rho * sum(gravity(:, j) * rij(:dim))
         end do
       end if
       term(i) = coefficient * acc

@@ -1,7 +1,8 @@
-!> The higher-order Laplacian (HL) of Khayyer & Gotoh (2010) with the kernel of Eq. 9: its pair
-!> weight, which the PPE matrix (mps_ppe: assemble_weighted_laplacian_matrix) and the Neumann wall
-!> term (mps_boundary: neumann_wall_term_weighted) take in place of w_ij so that the known wall
-!> part of a row is weighted as the row itself, its two constants and the scalar operator.
+!> The higher-order Laplacian (HL) of Khayyer & Gotoh (2010) with the kernel of Eq. 9: its two
+!> constants and the scalar operator. Its pair weight re/r^3 is mps_weight's pair_weight of form
+!> pair_weight_hl, which the PPE matrix (mps_ppe: assemble_weighted_laplacian_matrix) and the
+!> Neumann wall term (mps_boundary: neumann_wall_term_weighted) take in place of w_ij so that the
+!> known wall part of a row is weighted as the row itself.
 !>
 !> HL is the divergence of the kernel gradient,
 !> <lap phi>_i = 1/n0 sum_j (phi_j - phi_i) (d2w/dr2 + (D - 3)/r dw/dr) at r = r_ij:
@@ -17,19 +18,13 @@
 module mps_laplacian_hl
   use mps_kinds, only: dp, i8, max_dim, info_ok, info_bad_dim
   use mps_operators, only: pair_in_support
+  use mps_weight, only: pair_weight, pair_weight_hl
   implicit none
   private
 
-  public :: hl_pair_weight, hl_coefficient, hl_normalised_coefficient, laplacian_hl
+  public :: hl_coefficient, hl_normalised_coefficient, laplacian_hl
 
 contains
-
-  !> The HL pair weight re/r^3 for 0 < r < re (an mps_weight pair_weight_function).
-  pure function hl_pair_weight(r, re) result(f)
-    real(dp), intent(in) :: r, re
-    real(dp) :: f
-    f = re / (r * r * r)
-  end function hl_pair_weight
 
   !> The published HL constant C = (5 - D)/n0 (Khayyer & Gotoh 2010 with w = re/r - 1: the pair
   !> weight (d2w/dr2 + (D - 3)/r dw/dr)/n0 = (5 - D) re/(n0 r^3)).
@@ -79,7 +74,7 @@ contains
         j = indices(k) + 1_i8
         call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
         if (.not. inside) cycle
-        acc = acc + (phi(j) - phi(i)) * hl_pair_weight(r, re)
+        acc = acc + (phi(j) - phi(i)) * pair_weight(pair_weight_hl, r, re)
       end do
       lap(i) = coefficient * acc
     end do

@@ -7,7 +7,7 @@ module mps_ppe
   use mps_kinds, only: dp, i8, max_dim, info_ok, info_coincident, info_bad_role, info_bad_csr, info_unsorted_rows
   use mps_operators, only: number_density_rate, pair_vector
   use mps_neighbours, only: running_sum
-  use mps_weight, only: pair_weight_function, kernel_pair_weight
+  use mps_weight, only: pair_weight, pair_weight_kernel
   implicit none
   private
 
@@ -78,14 +78,13 @@ contains
     integer(i8), intent(out) :: row_ptr(0:nunknown), cols(capacity)
     real(dp), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(i8), intent(out) :: info
-    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, kernel_pair_weight, &
+    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, pair_weight_kernel, &
                                             2.0_dp * real(dim, dp) / (n0 * lambda), nunknown, capacity, row_ptr, &
                                             cols, vals, dirichlet_term, info)
   end subroutine assemble_laplacian_matrix
 
-  !> A Laplacian matrix with the pair weight f_ij = pair_weight(r_ij, re) (mps_weight's
-  !> kernel_pair_weight, w_ij of Eq. 9, for Eq. 6; mps_laplacian_hl's hl_pair_weight, re/r_ij^3,
-  !> for HL), C [f_ij (j /= i), -sum_j f_ij (j = i)] over the unknowns, the diagonal summed over
+  !> A Laplacian matrix with the pair weight f_ij = pair_weight(weight_form, r_ij, re) (mps_weight;
+  !> pair_weight_kernel, w_ij of Eq. 9, for Eq. 6; pair_weight_hl, re/r_ij^3, for HL), C [f_ij (j /= i), -sum_j f_ij (j = i)] over the unknowns, the diagonal summed over
   !> every neighbour that is not excluded, and the Dirichlet part that moves to the right-hand side,
   !> dirichlet_term(row) = C sum_{j Dirichlet} f_ij p_j, so that A p_unknown = rhs - dirichlet_term.
   !> A row holds its diagonal and one entry per unknown neighbour with 0 < r_ij < re, where either
@@ -99,18 +98,17 @@ contains
   !> every neighbour (so that rows never overlap, capacity = nnz + nunknown), and the rows are then
   !> moved down to their CSR offsets row_ptr. The matrix is cols(1:row_ptr(nunknown)),
   !> vals(1:row_ptr(nunknown)); the slots beyond are left 0.
-  subroutine assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, pair_weight, &
+  subroutine assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, weight_form, &
                                                 coefficient, nunknown, capacity, row_ptr, cols, vals, &
                                                 dirichlet_term, info)
-    integer(i8), intent(in) :: dim, n, nnz, nunknown, capacity
+    integer(i8), intent(in) :: dim, n, nnz, nunknown, capacity, weight_form
     real(dp), intent(in) :: pos(dim, n), p(n), re, coefficient
-    procedure(pair_weight_function) :: pair_weight
     integer(i8), intent(in) :: role(n), offsets(0:n), indices(nnz)
     integer(i8), intent(out) :: row_ptr(0:nunknown), cols(capacity)
     real(dp), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(i8), intent(out) :: info
     integer(i8), allocatable :: row_of(:), row_start(:)
-    integer(i8) :: i, k, j, counted, row, start, slot, diag_slot, length
+    integer(i8) :: i, k, j, counted, row, start, slot, diag_slot, length, form
     real(dp) :: rij(max_dim), r, w, scale, diag, bc
     integer(i8) :: row_info
 
@@ -128,8 +126,9 @@ contains
       vals = 0.0_dp
       return
     end if
-    ! a local copy: the parallel region would otherwise reread the dummy argument at every pair
+    ! local copies: the parallel region would otherwise reread the dummy arguments at every pair
     scale = coefficient
+    form = weight_form
     row_info = info_ok
     !$omp parallel do schedule(static) private(k, j, rij, r, w, row, start, slot, diag_slot, diag, bc) &
     !$omp reduction(max:row_info)
@@ -150,7 +149,7 @@ contains
           row_info = max(row_info, info_coincident)
           cycle
         end if
-        w = pair_weight(r, re)
+        w = pair_weight(form, r, re)
         diag = diag + w
         if (role(j) == role_dirichlet) then
           bc = bc + w * p(j)

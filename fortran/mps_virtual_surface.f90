@@ -39,7 +39,7 @@
 !>   term of mps_free_surface_stabilisation with p_s = 0.
 module mps_virtual_surface
   use mps_kinds, only: dp, i8, max_dim, info_ok, info_bad_radius
-  use mps_weight, only: weight, pair_weight_function, lattice_points
+  use mps_weight, only: weight, pair_weight, lattice_points
   use mps_operators, only: pair_in_support
   implicit none
   private
@@ -50,14 +50,13 @@ contains
 
   !> The weight sum of the virtual particles in the void of a surface row (derived here, see the
   !> module comment): void_i = max(lattice_sum - sum_j f(r_ij), 0) for surface(i) /= 0, over every
-  !> neighbour with 0 < r_ij < re, f = pair_weight (mps_weight's kernel_pair_weight, w of Eq. 9, or
-  !> mps_laplacian_hl's hl_pair_weight, re/r^3) and lattice_sum its sum over the reference lattice
+  !> neighbour with 0 < r_ij < re, f = mps_weight's pair_weight of weight_form (pair_weight_kernel, w
+  !> of Eq. 9, or pair_weight_hl, re/r^3) and lattice_sum its sum over the reference lattice
   !> at the same re and l0 (n0, or lattice_pair_weight_sum); void_i = 0 for the other particles.
-  subroutine void_weight(dim, n, pos, surface, nnz, offsets, indices, re, pair_weight, lattice_sum, void, info)
-    integer(i8), intent(in) :: dim, n, nnz
+  subroutine void_weight(dim, n, pos, surface, nnz, offsets, indices, re, weight_form, lattice_sum, void, info)
+    integer(i8), intent(in) :: dim, n, nnz, weight_form
     real(dp), intent(in) :: pos(dim, n), re, lattice_sum
     integer(i8), intent(in) :: surface(n), offsets(0:n), indices(nnz)
-    procedure(pair_weight_function) :: pair_weight
     real(dp), intent(out) :: void(n)
     integer(i8), intent(out) :: info
     integer(i8) :: i, k, j
@@ -74,7 +73,7 @@ contains
         j = indices(k) + 1_i8
         call pair_in_support(dim, n, pos, i, j, re, rij, r, inside, info)
         if (.not. inside) cycle
-        present = present + pair_weight(r, re)
+        present = present + pair_weight(weight_form, r, re)
       end do
       void(i) = max(lattice_sum - present, 0.0_dp)
     end do
@@ -84,10 +83,9 @@ contains
   !> S_f = sum f(r, re) over the points 0 < r < re of the square (dim = 2) or cubic (dim = 3)
   !> lattice of spacing l0 around the origin, re = re_over_l0 l0: the lattice sum of a Laplacian's
   !> pair weight (n0 of Eq. 8 for w; re sum 1/r^3 for the HL weight). The reference of void_weight.
-  pure subroutine lattice_pair_weight_sum(dim, re_over_l0, l0, pair_weight, total, info)
-    integer(i8), intent(in) :: dim
+  pure subroutine lattice_pair_weight_sum(dim, re_over_l0, l0, weight_form, total, info)
+    integer(i8), intent(in) :: dim, weight_form
     real(dp), intent(in) :: re_over_l0, l0
-    procedure(pair_weight_function) :: pair_weight
     real(dp), intent(out) :: total
     integer(i8), intent(out) :: info
     real(dp), allocatable :: points(:, :)
@@ -103,7 +101,7 @@ contains
     end if
     re = re_over_l0 * l0
     do k = 1_i8, m
-      total = total + pair_weight(l0 * sqrt(sum(points(:, k) * points(:, k))), re)
+      total = total + pair_weight(weight_form, l0 * sqrt(sum(points(:, k) * points(:, k))), re)
     end do
   end subroutine lattice_pair_weight_sum
 

@@ -4,21 +4,14 @@ module mps_weight
   implicit none
   private
 
-  !> The pair weight f(r_ij) of a Laplacian row, for 0 < r < re: kernel_pair_weight (Eq. 6) or
-  !> mps_laplacian_hl's hl_pair_weight (HL), passed to the PPE assembly and the Neumann wall term.
-  !> A procedure argument keeps the inner loop of the Eq. 6 assembly at the one call per pair it had
-  !> (a branch on an integer choice there measured slower); elemental procedures cannot be passed,
-  !> hence these pure wrappers.
-  abstract interface
-    pure function pair_weight_function(r, re) result(f)
-      import :: dp
-      real(dp), intent(in) :: r, re
-      real(dp) :: f
-    end function pair_weight_function
-  end interface
+  !> The forms of pair_weight, the pair weight f(r_ij) of a Laplacian row: w of Eq. 9 (Eq. 6) and
+  !> re/r^3 (the higher-order Laplacian of mps_laplacian_hl). The PPE assembly, the Neumann wall
+  !> term and the void weight take a form rather than a procedure argument, whose indirect call at
+  !> every pair the compiler cannot inline; the branch on the form is the same at every pair.
+  integer(i8), parameter, public :: pair_weight_kernel = 1_i8, pair_weight_hl = 2_i8
 
-  public :: weight, pair_weight_function, kernel_pair_weight, reference_lattice, lattice_inverse_distance_sum, &
-            lattice_neighbour_count, lattice_points
+  public :: weight, pair_weight, reference_lattice, lattice_inverse_distance_sum, lattice_neighbour_count, &
+            lattice_points
 
 contains
 
@@ -34,12 +27,19 @@ contains
     end if
   end function weight
 
-  !> The pair weight of the Eq. 6 Laplacian, w(r) of Eq. 9, as a pair_weight_function.
-  pure function kernel_pair_weight(r, re) result(f)
+  !> The pair weight f(r) of a Laplacian row for 0 < r < re: w(r) of Eq. 9 (form pair_weight_kernel,
+  !> the Eq. 6 Laplacian) or re/r^3 (form pair_weight_hl, the HL of Khayyer & Gotoh 2010 with w of
+  !> Eq. 9: mps_laplacian_hl).
+  elemental function pair_weight(form, r, re) result(f)
+    integer(i8), intent(in) :: form
     real(dp), intent(in) :: r, re
     real(dp) :: f
-    f = weight(r, re)
-  end function kernel_pair_weight
+    if (form == pair_weight_hl) then
+      f = re / (r * r * r)
+    else
+      f = weight(r, re)
+    end if
+  end function pair_weight
 
   !> Number density n0 (Eq. 8) and lambda (Eq. 7) of a particle in the interior of a square
   !> (dim = 2) or cubic (dim = 3) lattice of spacing l0, for the radius re = re_over_l0 * l0.
