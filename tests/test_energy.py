@@ -96,6 +96,24 @@ def test_with_p_hat_the_solid_part_is_the_gradient_less_the_one_without_the_soli
     np.testing.assert_array_equal(form.solid_part(pos, p, lists.pressure, part.kind)[:nf], whole[:nf])
 
 
+def test_the_solid_pairs_follow_the_list_they_are_given():
+    # solid_part keeps the pairs it takes out of a list while that list comes back (a Verlet list
+    # serves several steps); the list of a rebuild, here with the fluid moved along the walls, must
+    # give its own pairs
+    case = builtin_case("hydrostatic")
+    sim = Simulation(case, method_options("cmps"), 0.03)
+    part, nf, npr, form = sim.particles, sim.n_fluid, sim.n_pressure, sim.stages.gradient
+    p = np.random.default_rng(3).uniform(0.0, 3000.0, npr)
+    fluid = part.kind[:npr] == KIND_FLUID
+    moved = part.pos.copy()
+    moved[:nf, 0] += 1.5 * 0.03
+    for pos in (part.pos, moved):
+        nbrs = sim.cache.fresh().get(pos)[0].pressure
+        expected = form.of(pos[:npr], p, restricted(nbrs, fluid, ~fluid))
+        assert np.abs(expected[:nf]).max() > 0.0
+        np.testing.assert_array_equal(form.solid_part(pos[:npr], p, nbrs, part.kind), expected)
+
+
 def test_a_free_fall_loses_the_integrators_energy_and_no_other():
     # No solid and a uniform velocity: no pressure, no viscous term, no collision, so every step is
     # u' = u + dt g, r' = r + dt u'. Then KE + PE changes by -1/2 m |g|^2 dt^2 per particle and step

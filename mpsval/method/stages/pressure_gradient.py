@@ -30,20 +30,38 @@ class PressureGradient(Concern):
         """The gradient of ``p`` at every particle over ``nbrs`` within re_n."""
         return getattr(fk, self.kernel)(pos, p, nbrs, self.lattice.re_n, self.lattice.n0_n)
 
+    def __init__(self, options, lattice, fluid):
+        super().__init__(options, lattice, fluid)
+        #: (list, kinds, the lists of solid_part) of the last call
+        self._solid_lists: tuple | None = None
+
     def solid_part(self, pos, p, nbrs: fk.Neighbours, kind) -> np.ndarray:
         """What the solid neighbours j add to ``of`` on the fluid rows (the solids' rows are not
         meaningful): the sum over those pairs, or with p-hat the gradient less the one without them
         (p-hat is a minimum over the neighbourhood, which the solids change)."""
-        solid = kind[: len(pos)] != KIND_FLUID
+        lists = self.solid_lists(nbrs, kind)
+        if self.pairwise:
+            return self.of(pos, p, lists[0])
+        with_solids, without = lists
+        return self.of(pos, p, with_solids) - self.of(pos, p, without)
+
+    def solid_lists(self, nbrs: fk.Neighbours, kind) -> tuple[fk.Neighbours, ...]:
+        """The lists that :meth:`solid_part` sums over, which depend on the list and the kinds alone:
+        kept while the same list comes back with the same kinds (a Verlet list serves several steps)."""
+        if self._solid_lists is not None and self._solid_lists[0] is nbrs and self._solid_lists[1] is kind:
+            return self._solid_lists[2]
+        solid = kind[: nbrs.n] != KIND_FLUID
         fluid = ~solid
         if self.pairwise:
-            return self.of(pos, p, restricted(nbrs, fluid, solid))
-        # the solids change p-hat_i within one ring of them and so f_ij (through p-hat_j, cmps) within
-        # two: the rows beyond are the same in both terms, and are left out of both (the solids' rows
-        # stay in the first, for their own p-hat_j)
-        changed = fluid & within_rings(nbrs, solid, 2)
-        return self.of(pos, p, restricted(nbrs, changed | solid, np.ones_like(solid))) - self.of(
-            pos, p, restricted(nbrs, changed, fluid))
+            lists = (restricted(nbrs, fluid, solid),)
+        else:
+            # the solids change p-hat_i within one ring of them and so f_ij (through p-hat_j, cmps)
+            # within two: the rows beyond are the same in both terms, and are left out of both (the
+            # solids' rows stay in the first, for their own p-hat_j)
+            changed = fluid & within_rings(nbrs, solid, 2)
+            lists = (restricted(nbrs, changed | solid, np.ones_like(solid)), restricted(nbrs, changed, fluid))
+        self._solid_lists = (nbrs, kind, lists)
+        return lists
 
 
 class StandardGradient(PressureGradient, value="standard"):
