@@ -16,7 +16,7 @@ module mps_api
                        defined_info_bad_role => info_bad_role, defined_info_unsorted_rows => info_unsorted_rows
   use mps_weight, only: weight, pair_weight_kernel, pair_weight_hl, reference_lattice, lattice_inverse_distance_sum, &
                         lattice_neighbour_count
-  use mps_neighbours, only: count_neighbours, fill_neighbours, count_sublist, fill_sublist
+  use mps_neighbours, only: count_neighbours, fill_neighbours, find_neighbours_in_room, count_sublist, fill_sublist
   use mps_operators, only: number_density, gradient_standard, gradient_cmps, gradient_cmps_corrected, &
                            gradient_difference, laplacian_scalar, laplacian_vector, viscous_sbv, &
                            viscous_sbv_normalised, number_density_rate, number_density_rate_normalised, &
@@ -41,7 +41,8 @@ module mps_api
 
   public :: api_constants, api_threads, api_set_threads
   public :: api_weight, api_reference_lattice, api_lattice_inverse_distance_sum, api_lattice_neighbour_count
-  public :: api_count_neighbours, api_fill_neighbours, api_count_sublist, api_fill_sublist
+  public :: api_count_neighbours, api_fill_neighbours, api_find_neighbours_in_room, api_count_sublist, &
+            api_fill_sublist
   public :: api_number_density, api_gradient_standard, api_gradient_cmps, api_gradient_cmps_corrected, &
             api_gradient_difference, api_laplacian_scalar, api_laplacian_vector, api_viscous_sbv, &
             api_viscous_sbv_normalised, api_number_density_rate, api_number_density_rate_normalised, &
@@ -162,6 +163,16 @@ contains
     integer(c_int64_t), intent(out) :: indices(nnz), info
     call fill_neighbours(dim, n, pos, radius, nnz, offsets, indices, info)
   end subroutine api_fill_neighbours
+  !> The neighbour search in one pass into room given per row: CSR offsets and indices in
+  !> indices(1:offsets(n)) of capacity = sum(room) slots; info_bad_size (offsets complete) where a
+  !> row needs more room.
+  subroutine api_find_neighbours_in_room(dim, n, pos, radius, room, capacity, offsets, indices, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, capacity, room(n)
+    real(c_double), intent(in) :: pos(dim, n), radius
+    integer(c_int64_t), intent(out) :: offsets(0:n), indices(capacity), info
+    call find_neighbours_in_room(dim, n, pos, radius, room, capacity, offsets, indices, info)
+  end subroutine api_find_neighbours_in_room
   !> Count pass of the sub-list of pairs i, j < m within radius (shorter kernel radius of Eqs. 4, 8
   !> and 14) taken from a longer CSR list.
   subroutine api_count_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_offsets, info)

@@ -2,12 +2,12 @@
 !> Row i holds every j /= i with |r_j - r_i|^2 <= radius^2, in ascending j, as 0-based indices.
 module mps_neighbours
   use mps_kinds, only: dp, i8, info_ok, info_bad_dim, info_bad_radius, info_nonfinite, &
-                       info_grid_too_large, info_bad_csr
+                       info_grid_too_large, info_bad_csr, info_bad_size
   use, intrinsic :: ieee_arithmetic, only: ieee_is_finite
   implicit none
   private
 
-  public :: count_neighbours, fill_neighbours, count_sublist, fill_sublist, running_sum
+  public :: count_neighbours, fill_neighbours, find_neighbours_in_room, count_sublist, fill_sublist, running_sum
 
   !> cells are a little larger than the radius so that rounding in the cell index can never
   !> push a particle at exactly the radius two cells away
@@ -217,6 +217,70 @@ contains
     !$omp end parallel
     info = row_info
   end subroutine fill_neighbours
+
+  !> The neighbour search in one pass over the candidates, into room given per row (a Verlet list
+  !> gives the rows of its last build, less the slack the caller adds): row i is gathered from slot
+  !> sum_{k<i} room(k) + 1 on, its count stored, and the rows are then closed up to their CSR
+  !> offsets (each moves down, in order, so that a forward copy never overwrites a slot still to be
+  !> read). offsets are those of count_neighbours and indices(1:offsets(n)) those of
+  !> fill_neighbours. A row longer than its room returns info_bad_size with the offsets complete
+  !> (fill_neighbours then gives the indices) and indices left 0.
+  subroutine find_neighbours_in_room(dim, n, pos, radius, room, capacity, offsets, indices, info)
+    integer(i8), intent(in) :: dim, n, capacity
+    real(dp), intent(in) :: pos(dim, n), radius
+    integer(i8), intent(in) :: room(n)
+    integer(i8), intent(out) :: offsets(0:n), indices(capacity)
+    integer(i8), intent(out) :: info
+    integer(i8) :: ncell(3), i, k, nfound, run_end(27), nrun, start, length, most, row_info
+    integer(i8), allocatable :: cell_of(:), cell_start(:), cell_particles(:), room_start(:), buffer(:)
+    real(dp) :: origin(3), h, radius2
+
+    offsets = 0_i8
+    call build_cells(dim, n, pos, radius, ncell, origin, h, cell_of, cell_start, cell_particles, info)
+    if (info == info_ok .and. (any(room < 0_i8) .or. sum(room) /= capacity)) info = info_bad_size
+    if (info /= info_ok) then
+      indices = 0_i8
+      return
+    end if
+    allocate(room_start(0:n))
+    room_start(0) = 0_i8
+    room_start(1:) = room
+    call running_sum(room_start)
+    most = 0_i8
+    if (n > 0_i8) most = maxval(room)
+    radius2 = radius * radius
+    row_info = info_ok
+    !$omp parallel private(nfound, run_end, nrun, buffer) reduction(max:row_info)
+    allocate(buffer(most))
+    !$omp do schedule(static)
+    do i = 1_i8, n
+      call gather_row(dim, n, pos, radius2, ncell, cell_of, cell_start, cell_particles, i, &
+                      indices(room_start(i - 1_i8) + 1_i8:room_start(i)), nfound, run_end, nrun)
+      offsets(i) = nfound
+      if (nfound > room(i)) then
+        row_info = info_bad_size
+        cycle
+      end if
+      call merge_runs(indices(room_start(i - 1_i8) + 1_i8:room_start(i - 1_i8) + nfound), run_end, nrun, buffer)
+    end do
+    !$omp end do
+    !$omp end parallel
+    call running_sum(offsets)
+    info = row_info
+    if (info /= info_ok) then
+      indices = 0_i8
+      return
+    end if
+    do i = 1_i8, n
+      start = room_start(i - 1_i8)
+      length = offsets(i) - offsets(i - 1_i8)
+      if (start == offsets(i - 1_i8)) cycle
+      do k = 1_i8, length
+        indices(offsets(i - 1_i8) + k) = indices(start + k)
+      end do
+    end do
+    indices(offsets(n) + 1_i8:) = 0_i8
+  end subroutine find_neighbours_in_room
 
   !> Sub-list of a CSR neighbour list (a Verlet list of a smaller radius, the shorter kernel
   !> radius of Eqs. 4, 8 and 14): row counts of the pairs i, j < m with |r_j - r_i| <= radius.

@@ -40,6 +40,30 @@ def test_random_lattice_matches_brute_force(dim, radius):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("slack", [3, 0, -2], ids=["room to spare", "room exact", "rows outgrow their room"])
+def test_a_search_into_room_per_row_matches_brute_force(dim, slack):
+    # the one-pass search writes each row into the room it is given and closes the rows up; where
+    # some row is longer than its room it falls back on the fill pass. Either way: the list of a
+    # search without room
+    pos = perturbed_lattice(dim, 16 if dim == 2 else 7, 0.25, seed=3)
+    expected = brute_force(pos, 2.1)
+    room = np.maximum(np.array([len(row) for row in expected]) + slack, 0)
+    if slack < 0:
+        room[::2] += 5  # some rows fit, the others do not
+    nbrs = fk.neighbours(pos, 2.1, room)
+    assert nbrs.indices.size == nbrs.offsets[-1]
+    assert_same_lists(nbrs, expected)
+
+
+def test_room_must_be_one_count_per_particle():
+    pos = perturbed_lattice(2, 6, 0.1, seed=1)
+    with pytest.raises(ValueError, match="room must be a non-negative"):
+        fk.neighbours(pos, 2.1, np.full(len(pos), -1, dtype=np.int64))
+    with pytest.raises(ValueError, match="room must have shape"):
+        fk.neighbours(pos, 2.1, np.zeros(3, dtype=np.int64))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_particles_exactly_at_radius_are_neighbours(dim):
     # an integer lattice has many pairs at exactly 1, 2 and sqrt(5) apart
     pos = perturbed_lattice(dim, 9 if dim == 2 else 6, 0.0, seed=0)

@@ -16,8 +16,8 @@ import scipy.sparse as sp
 from mpsval._kernels import mps_api as _api
 from mpsval.kernels import _calls
 from mpsval.kernels._calls import KernelError as KernelError
-from mpsval.kernels.arrays import Neighbours, float_array, positions, positive
-from mpsval.kernels.constants import GRADIENT_PAIR_FACTORS, ROLE_UNKNOWN
+from mpsval.kernels.arrays import Neighbours, float_array, int_array, positions, positive
+from mpsval.kernels.constants import GRADIENT_PAIR_FACTORS, INFO_BAD_SIZE, INFO_OK, ROLE_UNKNOWN
 
 #: the outputs of ``mps_api.api_constants``, in order: the Fortran names of the shared codes
 CONSTANT_NAMES = (
@@ -75,12 +75,25 @@ def lattice_neighbour_count(dim: int, re_over_l0: float) -> int:
 
 # --- neighbour lists --------------------------------------------------------------------------
 
-def neighbours(pos, radius) -> Neighbours:
-    """Cell-linked-list neighbour search (count pass, then fill pass) into a CSR list."""
+def neighbours(pos, radius, room=None) -> Neighbours:
+    """Cell-linked-list neighbour search into a CSR list: a count pass, then a fill pass; or with
+    ``room``, the room of each row (an ``(n,)`` int64 array, e.g. the rows of the last search with
+    some slack), one pass into that room, and the fill pass only where a row outgrew its room."""
     pos = positions(pos)
     radius = positive("radius", radius)
     n, dim = pos.shape
-    offsets = _calls.call("count_neighbours", pos=pos.T, radius=radius, dim=dim, n=n)
+    if room is None:
+        offsets = _calls.call("count_neighbours", pos=pos.T, radius=radius, dim=dim, n=n)
+    else:
+        room = int_array("room", room, (n,))
+        if n and room.min() < 0:
+            raise ValueError("room must be a non-negative number of neighbours per row")
+        offsets, indices, info = _api.api_find_neighbours_in_room(pos=pos.T, radius=radius, room=room,
+                                                                  capacity=int(room.sum()), dim=dim, n=n)
+        if info == INFO_OK:
+            return Neighbours(offsets, indices[: offsets[-1]], radius)
+        if info != INFO_BAD_SIZE:
+            raise KernelError("find_neighbours_in_room", info)
     indices = _calls.call("fill_neighbours", pos=pos.T, radius=radius, offsets=offsets, nnz=int(offsets[-1]), dim=dim, n=n)
     return Neighbours(offsets, indices, radius)
 

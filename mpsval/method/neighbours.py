@@ -77,13 +77,21 @@ class NeighbourCache:
         """(the lists for these positions, rebuilt?)."""
         if self._lists is not None and not self._moved_too_far(pos):
             return self._lists, False
-        wide = fk.neighbours(pos, self.wide_radius + self.skin)
+        wide = fk.neighbours(pos, self.wide_radius + self.skin, self._room())
         near_radius = self.near_radius + self.skin
         near = fk.sublist(pos, wide, near_radius) if near_radius < wide.radius else wide
         self._lists = NeighbourLists(wide, near, fk.sublist(pos, near, near_radius, self.n_pressure),
                                      leading_rows(wide, self.n_fluid))
         self._anchor = pos.copy()
         return self._lists, True
+
+    def _room(self) -> np.ndarray | None:
+        """The room of each row of the next wide list, for a search in one pass: the rows of the last
+        list and an eighth more (a row that outgrows it costs the search a second pass)."""
+        if self._lists is None:
+            return None
+        rows = np.diff(self._lists.wide.offsets)
+        return rows + rows // 8 + 2
 
     def _moved_too_far(self, pos: np.ndarray) -> bool:
         displacement2 = ((pos - self._anchor) ** 2).sum(axis=1).max(initial=0.0)
