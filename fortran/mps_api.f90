@@ -14,17 +14,17 @@ module mps_api
                        defined_info_coincident => info_coincident, defined_info_bad_csr => info_bad_csr, &
                        defined_info_grid_too_large => info_grid_too_large, defined_info_bad_size => info_bad_size, &
                        defined_info_bad_role => info_bad_role, defined_info_unsorted_rows => info_unsorted_rows
-  use mps_weight, only: weight, kernel_pair_weight, reference_lattice, lattice_inverse_distance_sum, &
+  use mps_weight, only: weight, pair_weight_kernel, pair_weight_hl, reference_lattice, lattice_inverse_distance_sum, &
                         lattice_neighbour_count
-  use mps_neighbours, only: count_neighbours, fill_neighbours, count_sublist, fill_sublist
+  use mps_neighbours, only: count_neighbours, fill_neighbours, find_neighbours_in_room, count_sublist, fill_sublist
   use mps_operators, only: number_density, gradient_standard, gradient_cmps, gradient_cmps_corrected, &
                            gradient_difference, laplacian_scalar, laplacian_vector, viscous_sbv, &
                            viscous_sbv_normalised, number_density_rate, number_density_rate_normalised, &
                            neighbour_count, concentration_gradient
   use mps_gradient_correction, only: correction_matrices, corrected_gradient
-  use mps_laplacian_hl, only: hl_pair_weight, hl_coefficient, hl_normalised_coefficient, laplacian_hl
-  use mps_ppe, only: source_density, compression_source_density, source_hs, count_laplacian_matrix, fill_laplacian_matrix, &
-                     fill_weighted_laplacian_matrix, defined_role_unknown => role_unknown, &
+  use mps_laplacian_hl, only: hl_coefficient, hl_normalised_coefficient, laplacian_hl
+  use mps_ppe, only: source_density, compression_source_density, source_hs, assemble_laplacian_matrix, &
+                     assemble_weighted_laplacian_matrix, defined_role_unknown => role_unknown, &
                      defined_role_dirichlet => role_dirichlet, defined_role_excluded => role_excluded
   use mps_boundary, only: ppe_role, ppe_role_counted, collision, neumann_wall_term, neumann_wall_term_weighted, &
                           solid_pressure, defined_kind_fluid => kind_fluid, defined_kind_wall => kind_wall, &
@@ -41,15 +41,16 @@ module mps_api
 
   public :: api_constants, api_threads, api_set_threads
   public :: api_weight, api_reference_lattice, api_lattice_inverse_distance_sum, api_lattice_neighbour_count
-  public :: api_count_neighbours, api_fill_neighbours, api_count_sublist, api_fill_sublist
+  public :: api_count_neighbours, api_fill_neighbours, api_find_neighbours_in_room, api_count_sublist, &
+            api_fill_sublist
   public :: api_number_density, api_gradient_standard, api_gradient_cmps, api_gradient_cmps_corrected, &
             api_gradient_difference, api_laplacian_scalar, api_laplacian_vector, api_viscous_sbv, &
             api_viscous_sbv_normalised, api_number_density_rate, api_number_density_rate_normalised, &
             api_neighbour_count, api_concentration_gradient
   public :: api_gradient_correction_matrices, api_corrected_gradient
   public :: api_hl_coefficient, api_hl_normalised_coefficient, api_laplacian_hl
-  public :: api_ppe_source_density, api_compression_source_density, api_ppe_source_hs, api_count_laplacian_matrix, api_fill_laplacian_matrix, &
-            api_fill_laplacian_matrix_hl
+  public :: api_ppe_source_density, api_compression_source_density, api_ppe_source_hs, api_laplacian_matrix, &
+            api_laplacian_matrix_hl
   public :: api_ppe_roles, api_ppe_roles_counted, api_collision, api_neumann_wall_term, api_neumann_wall_term_hl, &
             api_solid_pressure
   public :: api_error_compensating_source
@@ -162,6 +163,16 @@ contains
     integer(c_int64_t), intent(out) :: indices(nnz), info
     call fill_neighbours(dim, n, pos, radius, nnz, offsets, indices, info)
   end subroutine api_fill_neighbours
+  !> The neighbour search in one pass into room given per row: CSR offsets and indices in
+  !> indices(1:offsets(n)) of capacity = sum(room) slots; info_bad_size (offsets complete) where a
+  !> row needs more room.
+  subroutine api_find_neighbours_in_room(dim, n, pos, radius, room, capacity, offsets, indices, info)
+    !f2py threadsafe
+    integer(c_int64_t), intent(in) :: dim, n, capacity, room(n)
+    real(c_double), intent(in) :: pos(dim, n), radius
+    integer(c_int64_t), intent(out) :: offsets(0:n), indices(capacity), info
+    call find_neighbours_in_room(dim, n, pos, radius, room, capacity, offsets, indices, info)
+  end subroutine api_find_neighbours_in_room
   !> Count pass of the sub-list of pairs i, j < m within radius (shorter kernel radius of Eqs. 4, 8
   !> and 14) taken from a longer CSR list.
   subroutine api_count_sublist(dim, n, pos, nnz, offsets, indices, radius, m, sub_offsets, info)
@@ -372,40 +383,33 @@ contains
     integer(c_int64_t), intent(out) :: info
     call source_hs(dim, n, pos, u, nnz, offsets, indices, re, n0, rho, dt, rhs, info)
   end subroutine api_ppe_source_hs
-  !> Count pass of the Eq. 6 PPE matrix assembly (row offsets over the unknowns).
-  subroutine api_count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)
+  !> The Eq. 6 PPE matrix over the unknowns in one pass: CSR rows, then columns and values in
+  !> cols(1:row_ptr(nunknown)), vals(1:row_ptr(nunknown)) of capacity = nnz + nunknown slots, and the
+  !> Dirichlet right-hand-side part.
+  subroutine api_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
+                                  nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
     !f2py threadsafe
-    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, role(n), offsets(0:n), indices(nnz)
-    real(c_double), intent(in) :: pos(dim, n), re
-    integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), info
-    call count_laplacian_matrix(dim, n, pos, role, nnz, offsets, indices, re, nunknown, row_ptr, info)
-  end subroutine api_count_laplacian_matrix
-  !> Fill pass of the Eq. 6 PPE matrix assembly: columns, values, Dirichlet right-hand-side part.
-  subroutine api_fill_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
-                                       nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-    !f2py threadsafe
-    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, nnz_matrix, role(n), offsets(0:n), indices(nnz), &
-                                      row_ptr(0:nunknown)
+    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, capacity, role(n), offsets(0:n), indices(nnz)
     real(c_double), intent(in) :: pos(dim, n), p(n), re, n0, lambda
-    integer(c_int64_t), intent(out) :: cols(nnz_matrix)
-    real(c_double), intent(out) :: vals(nnz_matrix), dirichlet_term(nunknown)
+    integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), cols(capacity)
+    real(c_double), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(c_int64_t), intent(out) :: info
-    call fill_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
-                               nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-  end subroutine api_fill_laplacian_matrix
-  !> Fill pass of the HL PPE matrix (pair weights C re/r_ij^3; rows from api_count_laplacian_matrix).
-  subroutine api_fill_laplacian_matrix_hl(dim, n, pos, role, p, nnz, offsets, indices, re, coefficient, &
-                                          nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
+    call assemble_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, n0, lambda, &
+                                   nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
+  end subroutine api_laplacian_matrix
+  !> The HL PPE matrix (pair weights C re/r_ij^3), laid out as api_laplacian_matrix's.
+  subroutine api_laplacian_matrix_hl(dim, n, pos, role, p, nnz, offsets, indices, re, coefficient, &
+                                     nunknown, capacity, row_ptr, cols, vals, dirichlet_term, info)
     !f2py threadsafe
-    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, nnz_matrix, role(n), offsets(0:n), indices(nnz), &
-                                      row_ptr(0:nunknown)
+    integer(c_int64_t), intent(in) :: dim, n, nnz, nunknown, capacity, role(n), offsets(0:n), indices(nnz)
     real(c_double), intent(in) :: pos(dim, n), p(n), re, coefficient
-    integer(c_int64_t), intent(out) :: cols(nnz_matrix)
-    real(c_double), intent(out) :: vals(nnz_matrix), dirichlet_term(nunknown)
+    integer(c_int64_t), intent(out) :: row_ptr(0:nunknown), cols(capacity)
+    real(c_double), intent(out) :: vals(capacity), dirichlet_term(nunknown)
     integer(c_int64_t), intent(out) :: info
-    call fill_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, hl_pair_weight, &
-                                        coefficient, nunknown, nnz_matrix, row_ptr, cols, vals, dirichlet_term, info)
-  end subroutine api_fill_laplacian_matrix_hl
+    call assemble_weighted_laplacian_matrix(dim, n, pos, role, p, nnz, offsets, indices, re, pair_weight_hl, &
+                                            coefficient, nunknown, capacity, row_ptr, cols, vals, dirichlet_term, &
+                                            info)
+  end subroutine api_laplacian_matrix_hl
 
   ! ---- mps_boundary: PPE roles, walls and collisions ---------------------------------------------
   !> PPE roles from particle kinds and the free-surface test n*_i < beta n0.
@@ -453,7 +457,7 @@ contains
     real(c_double), intent(out) :: term(n)
     integer(c_int64_t), intent(out) :: info
     call neumann_wall_term_weighted(dim, n, pos, particle_kind, gravity, rho, nnz, offsets, indices, re, &
-                                    hl_pair_weight, coefficient, term, info)
+                                    pair_weight_hl, coefficient, term, info)
   end subroutine api_neumann_wall_term_hl
   !> Solid-particle pressure by hydrostatic extrapolation from the fluid neighbours (g per particle).
   subroutine api_solid_pressure(dim, n, pos, p, particle_kind, gravity, rho, nnz, offsets, indices, re, p_out, info)
@@ -533,7 +537,7 @@ contains
     real(c_double), intent(in) :: pos(dim, n), re, lattice_sum
     real(c_double), intent(out) :: void(n)
     integer(c_int64_t), intent(out) :: info
-    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, kernel_pair_weight, lattice_sum, void, info)
+    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, pair_weight_kernel, lattice_sum, void, info)
   end subroutine api_void_weight
   !> The same with the HL pair weights re/r_ij^3: max(S_HL - sum_j re/r_ij^3, 0).
   subroutine api_void_weight_hl(dim, n, pos, surface, nnz, offsets, indices, re, lattice_sum, void, info)
@@ -542,7 +546,7 @@ contains
     real(c_double), intent(in) :: pos(dim, n), re, lattice_sum
     real(c_double), intent(out) :: void(n)
     integer(c_int64_t), intent(out) :: info
-    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, hl_pair_weight, lattice_sum, void, info)
+    call void_weight(dim, n, pos, surface, nnz, offsets, indices, re, pair_weight_hl, lattice_sum, void, info)
   end subroutine api_void_weight_hl
   !> S_HL = sum re/r^3 over the reference-lattice points 0 < r < re (spacing l0).
   subroutine api_lattice_hl_weight_sum(dim, re_over_l0, l0, total, info)
@@ -551,7 +555,7 @@ contains
     real(c_double), intent(in) :: re_over_l0, l0
     real(c_double), intent(out) :: total
     integer(c_int64_t), intent(out) :: info
-    call lattice_pair_weight_sum(dim, re_over_l0, l0, hl_pair_weight, total, info)
+    call lattice_pair_weight_sum(dim, re_over_l0, l0, pair_weight_hl, total, info)
   end subroutine api_lattice_hl_weight_sum
   !> V_flat: the Eq. 9 weight sum of the lattice points above a particle on a flat lattice surface.
   subroutine api_lattice_surface_void_density(dim, re_over_l0, flat, info)
