@@ -16,6 +16,9 @@
 4. Presets: the cost per particle-step of each preset of ``--cost-presets`` against cmps at
    dx = 5 mm (amg, 1 thread, the same steps), in alternating rounds; the target is that the new
    preset cmps-hs-hl-wc-asym-vp-shift costs at most 1.25 times cmps.
+5. 3-D (``--three-d-dx``): the still box hydrostatic-3d at dx = 5 mm (about 100 k particles with
+   walls and dummies), cmps-hs and the new preset (amg, 1 thread): cost per particle-step per
+   phase, neighbours per particle and bytes per particle, beside the 2-D dam break of the same run.
 
 Every point runs in a fresh process (so that its peak resident memory is its own: ru_maxrss
 minus the resident size before the case is built, per particle) after a few warm-up steps (the
@@ -24,7 +27,7 @@ Ratios within this one run are what count: the machine is shared. For scale (fig
 the speed targets, measured outside this repository on the same machine kind at 1 thread; no
 committed output reproduces them): three open-source C++ MPS codes ran the dx = 5 mm case at 8.6,
 10.4 and 12.2 us per particle-step. Output: tables on stdout, ``dam_break.csv``, ``scaling.csv``,
-``ordering.csv``, ``presets.csv`` and ``bench.nc`` in ``--out``.
+``ordering.csv``, ``presets.csv``, ``three_d.csv`` and ``bench.nc`` in ``--out``.
 """
 
 from __future__ import annotations
@@ -86,8 +89,8 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
         order: str = "as-built", case: str = DAM_BREAK) -> dict:
     """Runs the built-in ``case`` (the dam break) in this process, its fluid particles in ``order``
     (reorder_fluid); cost in us per particle-step (wall clock), and the mean row length of the
-    neighbour lists at the end (``neighbours``: the wide list, radius re_lap plus the skin;
-    ``near_neighbours``: re_n plus the skin)."""
+    neighbour lists at the end (``neighbours_per_particle``: the wide list, radius re_lap plus the skin;
+    ``near_neighbours_per_particle``: re_n plus the skin)."""
     from mpsval.cases.builtin import builtin_case
     from mpsval.kernels import compiled as fk
     from mpsval.method.options import method_options
@@ -134,7 +137,8 @@ def run(solver: str, threads: int, steps: int, dx: float, warmup: int = 5, prese
             # one set-up, per particle: what a rebuild of the hierarchy adds to the step it falls in
             "setup_us": 1e6 * sim.hierarchy.setup_seconds / max(sim.hierarchy.setups, 1) / n,
             "bytes_per_particle": (peak - before) / n, "inactive": int(sim.inactive.sum()),
-            "neighbours": lists.wide.indices.size / n, "near_neighbours": lists.near.indices.size / n, "error": error}
+            "neighbours_per_particle": lists.wide.indices.size / n,
+            "near_neighbours_per_particle": lists.near.indices.size / n, "error": error}
 
 
 def measure(solver: str, threads: int, steps: int, dx: float, warmup: int, preset: str = "cmps-hs",
@@ -269,15 +273,15 @@ def compare_three_d(dx: float, warmup: int, two_d: dict) -> list[dict]:
     rows = [measure("amg", 1, THREE_D_STEPS, dx, warmup, preset, case=THREE_D_CASE) for preset in ("cmps-hs", COST_PRESET)]
     print(f"\n3-D: {THREE_D_CASE}, dx = {dx * 1e3:g} mm, {rows[0]['n']} particles, {THREE_D_STEPS} steps after {warmup} "
           "warm-up steps (the water at rest: fewer list rebuilds than a flow); us per particle-step, against the 2-D dam "
-          f"break's cmps-hs at {two_d['n']} particles ({two_d['us']:.2f} us, {two_d['neighbours']:.0f} neighbours, "
+          f"break's cmps-hs at {two_d['n']} particles ({two_d['us']:.2f} us, {two_d['neighbours_per_particle']:.0f} neighbours, "
           f"{two_d['bytes_per_particle']:.0f} bytes per particle)")
     columns = [("preset", "preset", "<28"), ("total", "us", ".2f"), *[(name, name, ".2f") for name in PHASES],
-               ("PPE it/step", "iterations", ".1f"), ("neighbours", "neighbours", ".1f"),
-               ("near neighbours", "near_neighbours", ".1f"), ("bytes/particle", "bytes_per_particle", ".0f")]
+               ("PPE it/step", "iterations", ".1f"), ("neighbours/particle", "neighbours_per_particle", ".1f"),
+               ("near neighbours/particle", "near_neighbours_per_particle", ".1f"), ("bytes/particle", "bytes_per_particle", ".0f")]
     print_table(rows, columns)
     for row in rows:
         print(f"{row['preset']}: {row['us'] / two_d['us']:.2f}x the 2-D cost per particle-step, "
-              f"{row['neighbours'] / two_d['neighbours']:.2f}x its neighbours per particle")
+              f"{row['neighbours_per_particle'] / two_d['neighbours_per_particle']:.2f}x its neighbours per particle")
     return rows
 
 
