@@ -118,13 +118,23 @@ def test_kept_coarse_levels_below_the_later_matrix_serve_better_than_the_whole_k
     assert sum(iterations["coarse-levels"]) < sum(iterations["whole"])
 
 
-@pytest.mark.parametrize("smoother", ppe.SMOOTHERS)
-def test_cycle_on_rows_is_the_cycle_on_its_own_matrix_and_symmetric_on_a_subset(smoother):
+def cycle_and_vectors(smoother: str, seed: int):
+    """The V-cycle of the test system's A = -L with ``smoother``, A, and two random vectors."""
     matrix, _ = system()
     a = (-matrix).tocsr()
-    cycle = ppe.VCycle(a, smoother)
-    rng = np.random.default_rng(8)
-    u, v = rng.normal(size=(2, a.shape[0]))
+    rng = np.random.default_rng(seed)
+    return ppe.VCycle(a, smoother), a, rng, *rng.normal(size=(2, a.shape[0]))
+
+
+def assert_symmetric_positive(operator, u, v):
+    """<M u, v> = <u, M v> up to rounding, and <M u, u> > 0, as a CG preconditioner must be."""
+    assert abs(operator(u) @ v - u @ operator(v)) <= 1e-12 * abs(operator(u) @ v)
+    assert operator(u) @ u > 0.0
+
+
+@pytest.mark.parametrize("smoother", ppe.SMOOTHERS)
+def test_cycle_on_rows_is_the_cycle_on_its_own_matrix_and_symmetric_on_a_subset(smoother):
+    cycle, a, rng, u, v = cycle_and_vectors(smoother, 8)
     everything = np.arange(a.shape[0])
     np.testing.assert_allclose(cycle.on_rows(a, everything)(u), cycle(u), rtol=1e-12,
                                atol=1e-12 * np.abs(cycle(u)).max())
@@ -132,9 +142,7 @@ def test_cycle_on_rows_is_the_cycle_on_its_own_matrix_and_symmetric_on_a_subset(
     rows = np.flatnonzero(rng.random(a.shape[0]) < 0.8)
     later = a[rows][:, rows] * 1.1
     on_rows = cycle.on_rows(later.tocsr(), rows)
-    u, v = u[rows], v[rows]
-    assert abs(on_rows(u) @ v - u @ on_rows(v)) <= 1e-12 * abs(on_rows(u) @ v)
-    assert on_rows(u) @ u > 0.0
+    assert_symmetric_positive(on_rows, u[rows], v[rows])
 
 
 def test_unknown_hierarchy_reuse_is_refused_by_name():
@@ -184,14 +192,8 @@ def test_default_tolerance_error_is_far_below_the_pressure_scale(monkeypatch):
 
 @pytest.mark.parametrize("smoother", ["l1-jacobi", "l1-gauss-seidel"])
 def test_threaded_smoothers_cycle_is_symmetric_positive_and_thread_independent(smoother):
-    matrix, _ = system()
-    a = (-matrix).tocsr()
-    cycle = ppe.VCycle(a, smoother)
-    rng = np.random.default_rng(3)
-    u, v = rng.normal(size=(2, a.shape[0]))
-    # <M u, v> = <u, M v> up to rounding, and <M u, u> > 0, as a CG preconditioner must be
-    assert abs(cycle(u) @ v - u @ cycle(v)) <= 1e-12 * abs(cycle(u) @ v)
-    assert cycle(u) @ u > 0.0
+    cycle, a, _, u, v = cycle_and_vectors(smoother, 3)
+    assert_symmetric_positive(cycle, u, v)
     # the fine level is smoothed by the threaded kernel: the cycle is not the Gauss-Seidel one
     assert not np.allclose(cycle(u), ppe.VCycle(a)(u))
     before = fk.threads()[0]
