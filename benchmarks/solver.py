@@ -16,9 +16,10 @@
 4. Presets: the cost per particle-step of each preset of ``--cost-presets`` against cmps at
    dx = 5 mm (amg, 1 thread, the same steps), in alternating rounds; the target is that the new
    preset cmps-hs-hl-wc-asym-vp-shift costs at most 1.25 times cmps.
-5. 3-D (``--three-d-dx``): the still box hydrostatic-3d at dx = 5 mm (about 100 k particles with
+5. 3-D (``--three-d-dx``): the still box hydrostatic-3d at dx = 4.7 mm (about 100 k particles with
    walls and dummies), cmps-hs and the new preset (amg, 1 thread): cost per particle-step per
-   phase, neighbours per particle and bytes per particle, beside the 2-D dam break of the same run.
+   phase, neighbours per particle and bytes per particle, beside the 2-D dam break of the same run
+   (cmps-hs, amg, 1 thread).
 
 Every point runs in a fresh process (so that its peak resident memory is its own: ru_maxrss
 minus the resident size before the case is built, per particle) after a few warm-up steps (the
@@ -56,7 +57,7 @@ SCALING_DX = (0.005, 0.0025, 0.00125, 0.0007, 0.0004)
 DIRECT_MAX_PARTICLES = 150_000
 DAM_BREAK = "dam-break-lobovsky"
 #: the 3-D point: the still box at about 100 k particles (fluid, walls and dummies)
-THREE_D_CASE, THREE_D_DX, THREE_D_STEPS = "hydrostatic-3d", 0.005, 20
+THREE_D_CASE, THREE_D_DX, THREE_D_STEPS = "hydrostatic-3d", 0.0047, 20
 
 
 def resident_bytes() -> int:
@@ -243,7 +244,8 @@ def main() -> None:
           + ", ".join(f"{one / peer:.2f}x their cost" for peer in PEER_US))
     pd.DataFrame(dam).to_csv(args.out / "dam_break.csv", index=False)
     if args.three_d_dx > 0:
-        three_d = compare_three_d(args.three_d_dx, args.warmup, dam[0])
+        amg_2d = next(row for row in dam if (row["preset"], row["solver"], row["threads"]) == ("cmps-hs", "amg", 1))
+        three_d = compare_three_d(args.three_d_dx, args.warmup, amg_2d)
         pd.DataFrame(three_d).to_csv(args.out / "three_d.csv", index=False)
 
     scaling = []
@@ -269,7 +271,7 @@ def main() -> None:
 def compare_three_d(dx: float, warmup: int, two_d: dict) -> list[dict]:
     """The 3-D still box at ``dx`` (cmps-hs and the new preset, the multigrid solver, 1 thread):
     cost per particle-step per phase, neighbours per particle and peak memory per particle, beside
-    the 2-D dam break's cmps-hs row of the same run (``two_d``)."""
+    the 2-D dam break's cmps-hs row of the same run with the same solver (``two_d``)."""
     rows = [measure("amg", 1, THREE_D_STEPS, dx, warmup, preset, case=THREE_D_CASE) for preset in ("cmps-hs", COST_PRESET)]
     print(f"\n3-D: {THREE_D_CASE}, dx = {dx * 1e3:g} mm, {rows[0]['n']} particles, {THREE_D_STEPS} steps after {warmup} "
           "warm-up steps (the water at rest: fewer list rebuilds than a flow); us per particle-step, against the 2-D dam "
