@@ -28,6 +28,15 @@ contains
     end if
   end subroutine check_csr
 
+  !> info of check_csr for a square matrix, then info_bad_size where an iteration or block
+  !> count is below its least value (the smoothers' own argument).
+  pure subroutine check_smoother_csr(nrow, nnz, row_ptr, count, least, info)
+    integer(i8), intent(in) :: nrow, nnz, row_ptr(0:nrow), count, least
+    integer(i8), intent(out) :: info
+    call check_csr(nrow, nrow, nnz, row_ptr, info)
+    if (info == info_ok .and. count < least) info = info_bad_size
+  end subroutine check_smoother_csr
+
   !> y = A x for the CSR matrix A (the products of the preconditioned CG on the PPE, Eq. 10 / 26
   !> with the Eq. 6 Laplacian; Gotoh & Khayyer 2008).
   subroutine csr_matvec(nrow, ncol, nnz, row_ptr, col, val, x, y, info)
@@ -85,12 +94,8 @@ contains
     real(dp), allocatable :: previous(:)
     integer(i8) :: sweep, i, k
     real(dp) :: acc
-    call check_csr(nrow, nrow, nnz, row_ptr, info)
+    call check_smoother_csr(nrow, nnz, row_ptr, sweeps, 0_i8, info)
     if (info /= info_ok) return
-    if (sweeps < 0_i8) then
-      info = info_bad_size
-      return
-    end if
     allocate(previous(nrow))
     do sweep = 1_i8, sweeps
       previous = x
@@ -120,12 +125,8 @@ contains
     integer(i8) :: i, k, j, first, last
     real(dp) :: total
     inverse = 0.0_dp
-    call check_csr(nrow, nrow, nnz, row_ptr, info)
+    call check_smoother_csr(nrow, nnz, row_ptr, block_rows, 1_i8, info)
     if (info /= info_ok) return
-    if (block_rows < 1_i8) then
-      info = info_bad_size
-      return
-    end if
     !$omp parallel do schedule(static) private(k, j, first, last, total)
     do i = 1_i8, nrow
       first = ((i - 1_i8) / block_rows) * block_rows + 1_i8
@@ -160,12 +161,8 @@ contains
     real(dp), allocatable :: before(:)
     integer(i8) :: block, first, last, i, step, k, j
     real(dp) :: acc
-    call check_csr(nrow, nrow, nnz, row_ptr, info)
+    call check_smoother_csr(nrow, nnz, row_ptr, block_rows, 1_i8, info)
     if (info /= info_ok) return
-    if (block_rows < 1_i8) then
-      info = info_bad_size
-      return
-    end if
     allocate(before(nrow))
     before = x
     step = merge(-1_i8, 1_i8, reverse)
