@@ -4,9 +4,12 @@ campaign: its runs, validation rows and report through the same code as ``mpsval
 
 ``mpsval vv --profile full`` runs every case at every resolution (hours). A case's acceptance is
 read at the full profile's finest dx; this runs that dx alone, for the presets the full profile
-gives the case, so its rows are the full profile's for that resolution.
+gives the case, so its rows are the full profile's for that resolution. With ``--all-resolutions``
+it runs every resolution the full profile gives the case, so the rows include its Grid
+Convergence Index.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/full_finest.py dam-break-kleefsman [--workers 2]
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/full_finest.py hydrostatic-3d --all-resolutions
 
 Each finished run is kept in the output directory (default ``reports/vv-CASE-finest``) and reused
 when the command is run again; a run is archived when it ends, so one interrupted part-way starts
@@ -28,15 +31,17 @@ from mpsval.vv.reference_data import data_dir
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_finest(case: str, out: Path, data: Path | None, workers: int) -> float:
-    """The campaign of ``case`` at the full profile's finest dx in ``out``; that dx."""
+def run_finest(case: str, out: Path, data: Path | None, workers: int, all_resolutions: bool = False) -> float:
+    """The campaign of ``case`` at the full profile's finest dx (or at all its resolutions) in
+    ``out``; the finest dx."""
     if case not in campaign.FULL_VALIDATION:
         raise SystemExit(f"case {case!r} is not in the full profile; choose one of {', '.join(campaign.FULL_VALIDATION)}")
     full = campaign.FULL_VALIDATION[case]
-    finest = dataclasses.replace(full, resolutions=(min(full.resolutions),))
-    profile = dataclasses.replace(campaign.PROFILES["quick"], name=f"full-{case}-finest", validation={case: finest})
+    runs = full if all_resolutions else dataclasses.replace(full, resolutions=(min(full.resolutions),))
+    name = f"full-{case}" if all_resolutions else f"full-{case}-finest"
+    profile = dataclasses.replace(campaign.PROFILES["quick"], name=name, validation={case: runs})
     campaign.run(profile, out, data_dir=data or data_dir(), workers=campaign.Workers(processes=workers, threads=1))
-    return finest.resolutions[0]
+    return min(full.resolutions)
 
 
 def main() -> None:
@@ -45,8 +50,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="output directory (default: reports/vv-CASE-finest)")
     parser.add_argument("--data-dir", type=Path, help="experimental data (default: $MPSVAL_DATA or ../shared/data)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes, one thread each (default 1)")
+    parser.add_argument("--all-resolutions", action="store_true",
+                        help="every resolution the full profile gives the case, for its Grid Convergence Index")
     args = parser.parse_args()
-    run_finest(args.case, args.out or ROOT / "reports" / f"vv-{args.case}-finest", args.data_dir, args.workers)
+    default_out = ROOT / "reports" / (f"vv-{args.case}-full" if args.all_resolutions else f"vv-{args.case}-finest")
+    run_finest(args.case, args.out or default_out, args.data_dir, args.workers, args.all_resolutions)
 
 
 if __name__ == "__main__":
