@@ -1,6 +1,7 @@
 """SPHERIC Test 2 (Kleefsman et al. 2005), 3-D: the case, its pressure gauges on the box's faces, the
 water-level gauges (vertical lines) and their rule."""
 
+import dataclasses
 import tomllib
 
 import numpy as np
@@ -17,6 +18,7 @@ from mpsval.vv import campaign, reference_data, report, validation
 from mpsval.vv import report_plots as plots
 from mpsval.vv.tasks import RunRecord, Task
 from mpsval.vv.validation import MET, MISSED, NO_REFERENCE, REPORTED
+from mpsval.vv.validation.spec import connected_levels
 
 CASE = "dam-break-kleefsman"
 #: the wall + dummy layers of cmps-hs (re_lap = 4 l0)
@@ -77,6 +79,25 @@ def test_water_level_is_the_highest_fluid_top_within_l0_of_the_line():
     np.testing.assert_array_equal(water_levels(lines, np.zeros((0, 3)), l0), [0.0, 0.0, 0.0])
     # 2-D: lines at x, rows (x, z)
     np.testing.assert_allclose(water_levels(np.array([0.5, 0.7]), column[:, [0, 2]], l0), [0.4, 0.0])
+
+
+def test_the_connected_level_is_the_top_of_the_column_standing_on_the_bed():
+    l0 = 0.1
+    column = np.array([[0.5, 0.5, (k + 0.5) * l0] for k in range(4)])            # on the bed, top 0.4
+    # thrown up over it: a particle 2.5 l0 above the column's top particle (an empty height beyond 2 l0)
+    splash = np.array([[0.5, 0.5, 0.35 + 2.5 * l0]])
+    # at a second line, a blob 3 l0 above the bed with nothing under it, and at a third one a column whose
+    # particles are 1.9 l0 apart (no empty layer: one column)
+    floating = np.array([[1.5, 0.5, 0.3], [1.5, 0.5, 0.4]])
+    sparse = np.array([[2.5, 0.5, 0.05 + 1.9 * l0 * k] for k in range(3)])
+    fluid = np.vstack([column, splash, floating, sparse])
+    lines = np.array([[0.5, 0.5], [1.5, 0.5], [2.5, 0.5], [3.5, 0.5]])
+    np.testing.assert_allclose(connected_levels(lines, fluid, l0), [0.4, 0.0, 0.05 + 3.8 * l0 + 0.5 * l0, 0.0])
+    # the highest-top rule reads the splash and the blob as level
+    np.testing.assert_allclose(water_levels(lines, fluid, l0)[:2], [0.35 + 2.5 * l0 + 0.5 * l0, 0.45])
+    # the bed where the case puts it; 2-D rows (x, z)
+    np.testing.assert_allclose(connected_levels(lines[:1], fluid + [0.0, 0.0, 1.0], l0, bed=1.0), [1.4])
+    np.testing.assert_allclose(connected_levels(np.array([0.5]), column[:, [0, 2]], l0), [0.4])
 
 
 def _with_level_gauges(*tables, dim=3):
@@ -235,6 +256,40 @@ def test_kleefsman_rows_miss_outside_their_targets():
     assert rows["P1_mean_after_impact"][:2] == pytest.approx((9000.0, 8000.0))
     assert rows["H2_level_rms_error"][2] == MISSED
     assert _checks(_record(0.4, 10100.0, 0.0))["P1_smoothed_peak"][2] == MISSED  # 26 % high
+
+
+def test_the_connected_level_rows_read_the_snapshots_and_leave_out_water_thrown_above(tmp_path):
+    # a run's snapshots every 20 ms: at each gauge a column of particles (dx = 0.02) up to the synthetic
+    # experiment's level, and at H2 a particle 0.3 m above its column; the samples of the gated rule are
+    # the experiment's plus 0.3 m at H2, as the highest-top rule would read them
+    record = _record(p1_onset=0.4, p1_level=8000.0, h2_offset=0.3)
+    dx, times = record.dx, np.arange(0.0, 2.0001, 0.02)
+    lines = np.array([g.position for g in record.case.level_gauges])
+    experiment = _references()["levels"]
+    snapshots = []
+    for time in times:
+        columns = [np.column_stack([np.tile(line, (n, 1)), (np.arange(n) + 0.5) * dx])
+                   for line, n in ((line, int(np.interp(time, experiment[g].x, experiment[g].y) / dx + 1e-9))
+                                   for line, g in zip(lines, ("H1", "H2", "H3", "H4"), strict=True))]
+        snapshots.append(np.vstack([*columns, [[*lines[1], 0.1 + 0.3 - dx / 2]]]))
+    width = max(len(s) for s in snapshots)
+    padded = np.zeros((len(times), width, 3))
+    active = np.zeros((len(times), width), dtype=np.int8)
+    for k, pos in enumerate(snapshots):
+        padded[k, :len(pos)], active[k, :len(pos)] = pos, 1
+    archive = tmp_path / "run.nc"
+    xr.Dataset({f"snapshot_{a}": (("snapshot", "particle"), padded[:, :, i]) for i, a in enumerate("xyz")}
+               | {"snapshot_active": (("snapshot", "particle"), active),
+                  "kind": ("particle", np.full(width, KIND_FLUID, dtype=np.int8))},
+               coords={"snapshot_time": ("snapshot", times)}).to_netcdf(archive)
+    rows = _checks(dataclasses.replace(record, archive=archive))
+    assert rows["H2_level_rms_error"][0] == pytest.approx(0.3) and rows["H2_level_rms_error"][2] == MISSED
+    assert rows["H2_level_rms_error_connected"][0] == pytest.approx(0.0, abs=1e-9)
+    # the columns are whole particles: H4 (0.5 - 0.1 t) within one dx, the steps of H1 and H3 read 20 ms late
+    assert 0.0 < rows["H4_level_rms_error_connected"][0] <= dx
+    assert rows["H2_level_rms_error_connected"][2] == REPORTED and not rows["H2_level_rms_error_connected"][3]
+    # without an archive the rows have no value
+    assert np.isnan(_checks(record)["H2_level_rms_error_connected"][0])
 
 
 def test_kleefsman_runs_a_few_steps_into_its_groups(tmp_path):

@@ -18,7 +18,7 @@ import json
 import os
 import socket
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -186,9 +186,24 @@ class RunRecord:
     final_pos: np.ndarray
     final_vel: np.ndarray
     final_fluid: np.ndarray
+    #: the task archive the record was read from (None for a record built in memory)
+    archive: Path | None = None
 
     def probe(self, name: str) -> np.ndarray:
         return self.pressure[:, self.gauges.index(name)]
+
+    def fluid_snapshots(self) -> Iterator[tuple[float, np.ndarray]]:
+        """Each snapshot of the archive, in order: its time and the positions, rows (x, z) or (x, y, z),
+        of its fluid particles still in the flow; none without an archive or for a failed run."""
+        if self.archive is None or not self.complete:
+            return
+        with xr.open_dataset(self.archive, engine=ta.ENGINE) as ds:
+            fluid = ds.kind.values == KIND_FLUID
+            axes = [a for a in ("snapshot_x", "snapshot_y", "snapshot_z") if a in ds]
+            for k, time in enumerate(ds.snapshot_time.values):
+                snapshot = ds.isel(snapshot=k)
+                shown = fluid & (snapshot.snapshot_active.values == 1)
+                yield float(time), np.stack([snapshot[a].values[shown] for a in axes], axis=1).astype(np.float64)
 
     @property
     def complete(self) -> bool:
@@ -202,10 +217,10 @@ class RunRecord:
         if head[3] != ta.COMPLETE:  # a failed run's archive holds its status only
             empty = np.zeros((0, 0))
             return cls(*head, np.zeros(0), (), empty, empty, np.zeros(0), empty, empty, empty,
-                       np.zeros(0, dtype=bool))
+                       np.zeros(0, dtype=bool), Path(path))
         last = ds.isel(snapshot=-1)
         return cls(*head, ds.time.values, tuple(str(g) for g in ds.gauge.values), ds.pressure.values,
                    ds.pressure_nearest_wall.values, ds.nearest_wall_z.values, ds.sample.values,
                    np.stack([last.snapshot_x.values, last.snapshot_z.values], axis=1).astype(np.float64),
                    np.stack([last.snapshot_u.values, last.snapshot_w.values], axis=1).astype(np.float64),
-                   (ds.kind.values == KIND_FLUID) & (last.snapshot_active.values == 1))
+                   (ds.kind.values == KIND_FLUID) & (last.snapshot_active.values == 1), Path(path))

@@ -24,8 +24,10 @@ from mpsval.vv.validation.spec import (
     CaseSpec,
     History,
     Row,
+    COLUMN_GAP,
     Rule,
     at_most,
+    connected_levels,
     experiment_dataset,
     level_sampler,
     read_reference,
@@ -75,6 +77,12 @@ def _rules() -> dict[str, Rule]:
             + (f"; target <= 0.1 H = {KL_LEVEL_BOUND:g} m ({KL_TARGET_SOURCE})" if gated else "; reported"),
             KL_SOURCE + ("; the file's H1 and H3 columns swapped back (see the case README)" if g in ("H1", "H3") else ""),
             at_most(KL_LEVEL_BOUND) if gated else None)
+        rules[f"{g}_level_rms_error_connected"] = Rule(
+            "m", f"the RMS level error above with the level read from the run's snapshots (every output interval, "
+            f"interpolated linearly) as the top of the fluid column standing on the bed within l0 of the line, "
+            f"broken at the first empty height of more than {COLUMN_GAP:g} l0 "
+            "(mpsval.vv.validation.spec.connected_levels): water thrown up and separated from the column, which "
+            "the gated rule reads as level, left out; a diagnostic of that rule, reported", KL_SOURCE)
     for g in ("H1", "H2", "H3"):
         rules[f"{g}_wet_instant"] = Rule(
             "s", f"first t at which the level exceeds {ref.KLEEFSMAN_WET_LEVEL * 1000:g} mm (the front's arrival); "
@@ -128,6 +136,9 @@ def _rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]:
         rows += [Row(f"{s}_impact_instant", t_imp, te_imp, gated=gated),
                  Row(f"{s}_smoothed_peak", largest(smoothed(t, p, SMOOTHING)[1]), peak_e, gated=gated),
                  Row(f"{s}_mean_after_impact", mean, mean_e, gated=gated)]
+    lines = np.array([g.position for g in record.case.level_gauges])
+    snapshots = [(time, connected_levels(lines, pos, record.dx)) for time, pos in record.fluid_snapshots()]
+    snapshot_times = np.array([time for time, _ in snapshots])
     samples = record.samples  # rows (t, level at H1..H4), see _measure
     ts = samples[:, 0] if len(samples) else np.zeros(0)
     levels = refs["levels"] if refs else {}
@@ -137,6 +148,9 @@ def _rows(record: RunRecord, refs, preset: str, profile: str) -> list[Row]:
         error = rms_difference(ts, h, e.x, e.y, *KL_LEVEL_WINDOW) if e is not None and len(ts) > 1 else math.nan
         rows.append(Row(f"{g}_level_rms_error", error, 0.0 if e is not None else math.nan,
                         gated=g in KL_LEVEL_GATED))
+        connected = (rms_difference(snapshot_times, [levels_at[k] for _, levels_at in snapshots], e.x, e.y,
+                                    *KL_LEVEL_WINDOW) if e is not None and len(snapshots) > 1 else math.nan)
+        rows.append(Row(f"{g}_level_rms_error_connected", connected, 0.0 if e is not None else math.nan))
         if g != "H4":
             rows.append(Row(f"{g}_wet_instant", first_crossing(ts, h, ref.KLEEFSMAN_WET_LEVEL) if len(ts) else math.nan,
                             first_crossing(e.x, e.y, ref.KLEEFSMAN_WET_LEVEL) if e is not None else math.nan))

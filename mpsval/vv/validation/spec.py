@@ -166,6 +166,31 @@ def level_sampler(lines: np.ndarray, dx: float, interval: float) -> Callable:
     return measure
 
 
+#: the empty height, in l0, that breaks a fluid column (connected_levels): more than one particle's diameter
+#: with no particle centre in it, so an empty layer and not the spacing of a disordered column
+COLUMN_GAP = 2.0
+
+
+def connected_levels(lines: np.ndarray, fluid_pos: np.ndarray, l0: float, bed: float = 0.0) -> np.ndarray:
+    """Per vertical line, its horizontal position (x) or (x, y) a row of ``lines``: the top z + l0/2 of
+    the fluid column standing on the bed z = ``bed`` within horizontal distance l0 of the line; 0 where
+    there is none. The fluid particles (``fluid_pos``, rows (x, z) or (x, y, z)) within l0 of the line,
+    ordered by height, form the column up to the first gap of more than COLUMN_GAP l0 between
+    consecutive ones, and the lowest must be within COLUMN_GAP l0 of the bed. Water thrown up and
+    separated from the column is not level here, as it is not for a wave probe reading the wetted length
+    of the water standing at it; :func:`mpsval.method.probes.water_levels` reads the highest particle."""
+    lines = np.asarray(lines, dtype=np.float64).reshape(-1, fluid_pos.shape[1] - 1)
+    gap = COLUMN_GAP * l0
+    levels = np.zeros(len(lines))
+    for k, line in enumerate(lines):
+        heights = np.sort(fluid_pos[((fluid_pos[:, :-1] - line) ** 2).sum(axis=1) <= l0 * l0, -1])
+        if heights.size == 0 or heights[0] - bed > gap:
+            continue
+        breaks = np.flatnonzero(np.diff(heights) > gap)
+        levels[k] = (heights[breaks[0]] if breaks.size else heights[-1]) + 0.5 * l0
+    return levels
+
+
 # --- experiment datasets ------------------------------------------------------------------------------
 
 def variable_name(text: str) -> str:
