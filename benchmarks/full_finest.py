@@ -46,7 +46,7 @@ def run_finest(case: str, out: Path, data: Path | None, workers: int, all_resolu
     if presets:
         runs = dataclasses.replace(runs, presets=tuple(presets))
     name = f"full-{case}" if all_resolutions else f"full-{case}-finest"
-    profile = dataclasses.replace(campaign.PROFILES["quick"], name=name, validation={case: runs})
+    profile = dataclasses.replace(campaign.PROFILES["quick"], name=name, validation={case: runs}, gates_of="full")
     campaign.run(profile, out, data_dir=data or data_dir(), workers=campaign.Workers(processes=workers, threads=1))
     return min(full.resolutions)
 

@@ -27,13 +27,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("archive", type=Path, help="a run's task archive")
     parser.add_argument("--data-dir", type=Path, help="experimental data (default: $MPSVAL_DATA or ../shared/data)")
+    parser.add_argument("--profile", choices=("quick", "full"), default="full",
+                        help="the profile whose gates the rows follow (default: full)")
     args = parser.parse_args()
     record = RunRecord.read(args.archive)
     spec = validation.SPECS[record.case.name]
     refs, _ = spec.experiment(args.data_dir or data_dir())
     print(f"{record.case.name}, {record.preset}, dx = {record.dx:g} m, {record.status}; run by "
           f"{task_attributes(args.archive).get('source', 'an unrecorded source')}")
-    for row in spec.rows(record, refs, record.preset, "rows"):
+    for row in spec.rows(record, refs, record.preset, args.profile):
         check = CHECK_WORDS[validation.check_of(spec.rules[row.metric], row.simulated, row.reference)]
         print(f"{row.metric:34s} {row.simulated:12.5g} {row.reference:12.5g}  {spec.rules[row.metric].unit:3s} "
               f"{'gated ' if row.gated else ''}{check}")

@@ -3,6 +3,7 @@ reported and not fatal; the three-grid study wired on the validation groups."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import os
@@ -50,6 +51,25 @@ def test_a_two_task_campaign_runs_on_two_worker_processes_and_a_rerun_runs_nothi
     ds = groups["validation/hydrostatic"]
     assert list(ds.status.values.ravel()) == [ta.COMPLETE, ta.COMPLETE]
     assert list(ds.task_archive.values.ravel()) == [str(t.archive) for t in work]
+
+
+class Assembled(Exception):
+    """Raised by the stand-in for assemble_case below, with the profile name the rows were to follow."""
+
+
+@pytest.mark.parametrize(("gates_of", "gated_as"), [("full", "full"), ("", "full-hydrostatic-3d")])
+def test_a_campaign_of_some_of_the_full_profile_s_runs_gates_its_rows_as_the_full_profile(gates_of, gated_as,
+                                                                                         tmp_path, monkeypatch):
+    # benchmarks/full_finest.py: its rows gate as the full profile's (the 3-D field error is gated there alone)
+    def assemble(name, runs, presets, profile, *rest):
+        raise Assembled(profile)
+    monkeypatch.setattr(campaign, "run_tasks", lambda *args, **kwargs: ({}, {}))
+    monkeypatch.setattr(campaign.val, "assemble_case", assemble)
+    profile = dataclasses.replace(campaign.PROFILES["quick"], name="full-hydrostatic-3d", gates_of=gates_of,
+                                  validation={"hydrostatic-3d": campaign.FULL_VALIDATION["hydrostatic-3d"]})
+    with pytest.raises(Assembled) as raised:
+        campaign.run(profile, tmp_path, log=lambda line: None)
+    assert raised.value.args == (gated_as,)
 
 
 class WatchedStream(io.StringIO):

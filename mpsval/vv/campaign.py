@@ -65,6 +65,9 @@ class Profile:
     #: validation cases: resolutions (dx, m) and end time of each
     validation: dict[str, CaseRuns] | None = None
     presets: tuple[str, ...] = tuple(PRESETS)
+    #: the profile whose gates the validation rows follow ("" = this one): a campaign of some of the
+    #: full profile's runs gates them as the full profile does
+    gates_of: str = ""
 
 
 #: surge-front column width L (mpsval/cases/surge-front)
@@ -285,8 +288,8 @@ def run(profile: Profile, out: Path, log: Callable[[str], None] = print, data_di
     tasks = [t for name, runs in validation.items() for t in val.tasks_of(name, runs, runs.presets_of(profile.presets))]
     outcomes, groups = run_tasks(tasks, out, workers, log=stamp, meanwhile=verification, progress=progress)
     for name, runs in validation.items():
-        groups.update(val.assemble_case(name, runs, runs.presets_of(profile.presets), profile.name, data_dir, out,
-                                        outcomes))
+        groups.update(val.assemble_case(name, runs, runs.presets_of(profile.presets), profile.gates_of or profile.name,
+                                        data_dir, out, outcomes))
     options = {key: _plain(value) for key, value in asdict(profile).items()}
     options["data_dir"] = str(data_dir)
     path = archive.write_vv_archive(out / ARCHIVE_NAME, groups, profile.name, options)
