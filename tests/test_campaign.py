@@ -53,6 +53,17 @@ def test_a_two_task_campaign_runs_on_two_worker_processes_and_a_rerun_runs_nothi
     assert list(ds.task_archive.values.ravel()) == [str(t.archive) for t in work]
 
 
+@pytest.mark.parametrize("profile", sorted(campaign.PROFILES))
+def test_every_three_grid_study_of_a_profile_refines_by_the_gci_s_ratio(profile):
+    # the bug: the full profile's 3-D box at 13.3 and 8.9 mm (ratio 1.494) failed its study after all its runs
+    from mpsval.vv import gci
+
+    for case, runs in campaign.PROFILES[profile].validation.items():
+        dx = sorted(runs.resolutions)
+        for fine, coarse in zip(dx, dx[1:], strict=False):
+            assert coarse / fine >= gci.MIN_REFINEMENT_RATIO * (1.0 - gci.RATIO_ROUNDING), (case, fine, coarse)
+
+
 class Assembled(Exception):
     """Raised by the stand-in for assemble_case below, with the profile name the rows were to follow."""
 

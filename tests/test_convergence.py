@@ -201,16 +201,21 @@ def test_every_verified_operator_names_existing_option_values():
         assert method.value in CHOICES[method.concern]
 
 
-def test_relaxed_distribution_comes_from_a_settling_run():
+@pytest.mark.parametrize(("dim", "per_side"), [(2, 24), (3, 12)])
+def test_relaxed_distribution_comes_from_a_settling_run(dim, per_side):
     from mpsval.vv.distributions import RelaxedDistribution, lattice
 
     relaxed = RelaxedDistribution("relaxed", float("nan"))
-    pos = relaxed.positions(2, 24)
-    start = lattice(2, 24)
+    pos = relaxed.positions(dim, per_side)
+    start = lattice(dim, per_side)
     assert pos.shape == start.shape and np.isfinite(pos).all()
     # every particle has moved off the lattice site it started from, but by less than a spacing
     moved = np.linalg.norm(pos - start, axis=1)
-    l0 = 3.0 / 24
+    l0 = 3.0 / per_side
     assert np.all(moved > 0.0) and moved.max() < l0
-    np.testing.assert_array_equal(pos, relaxed.positions(2, 24))  # reproducible
-    assert relaxed.available(2) and not relaxed.available(3)
+    # it settles: the column's top sinks (the lattice's top row is at 3 - l0/2), and in 3-D the water
+    # moves across y too, not as the 2-D column extruded
+    assert pos[:, -1].max() < start[:, -1].max()
+    if dim == 3:
+        assert np.abs(pos[:, 1] - start[:, 1]).max() > 1e-3 * l0
+    np.testing.assert_array_equal(pos, relaxed.positions(dim, per_side))  # reproducible

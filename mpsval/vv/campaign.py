@@ -80,7 +80,7 @@ _H = 0.5
 #: particles across the tank and the depth at each) at three resolutions down to the paper's
 #: (Hu & Kashiwagi dx = 4 mm) and to the Lobovsky runs of benchmarks/pressure.py (dx = 5 mm), the
 #: surge front at two. The 3-D still box hydrostatic-3d: at H/10 to 0.3 s in quick, at H/10, H/15 and
-#: H/22.5 to 1 s in full (their cost in its README); and, in the full profile only, the 3-D Kleefsman dam
+#: H/22.7 to 1 s in full (their cost in its README); and, in the full profile only, the 3-D Kleefsman dam
 #: break at one resolution for two presets (KLEEFSMAN_RUNS).
 QUICK_VALIDATION = {
     "dam-break-hu-kashiwagi": CaseRuns((0.015, 0.01, 0.0066), 0.9),
@@ -103,7 +103,7 @@ FULL_VALIDATION = {
     "hydrostatic": CaseRuns((0.01, 0.0066, 0.0044), 2.0),
     "flip-through-hattori": CaseRuns((0.0075, 0.005), 1.5),
     "standing-wave": CaseRuns((_H / 20, _H / 30, _H / 45), 4.73),
-    "hydrostatic-3d": CaseRuns((0.02, 0.0133, 0.0089), 1.0),
+    "hydrostatic-3d": CaseRuns((0.02, 0.0133, 0.0088), 1.0),
     "dam-break-kleefsman": KLEEFSMAN_RUNS,
 }
 

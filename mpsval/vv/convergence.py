@@ -181,8 +181,6 @@ def convergence(levels: Levels, re_over_l0=RE_OVER_L0, distributions: tuple[dist
     for d, dim in enumerate(dims):
         fields = _fields(dim, {op.smooth_field for op in OPERATORS})
         for g, distribution in enumerate(distributions):
-            if not distribution.available(dim):
-                continue
             for k, per_side in enumerate(levels.per_side[dim]):
                 pos = distribution.positions(dim, per_side)
                 # one list at the largest radius serves every re: operators cut at their own re
@@ -229,7 +227,7 @@ def convergence(levels: Levels, re_over_l0=RE_OVER_L0, distributions: tuple[dist
         attrs={"edge_margin": f"re + {EDGE_MARGIN_OVER_L0:g} l0", "fit_levels": FIT_LEVELS,
                "round_off_floor": ROUND_OFF, "exact_ratio_tolerance": EXACT_RATIO,
                "box": f"[0, {dist.BOX:g}]^dim, particles at cell centres",
-               "seed": dist.SEED, "distributions_skipped": "; ".join(f"{k}: {v}" for k, v in dist.SKIPPED.items())},
+               "seed": dist.SEED},
     )
     return ds
 

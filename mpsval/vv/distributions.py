@@ -28,9 +28,6 @@ BOX = 3.0
 #: jitter amplitudes alpha of the perturbed lattices: each coordinate moves by up to +-alpha l0
 JITTERS = (0.05, 0.1, 0.25)
 
-#: distributions not available everywhere, with the reason recorded in the archive
-SKIPPED = {"relaxed (3-D)": "the particle builder of the solver (mpsval.particles) is 2-D only"}
-
 #: steps of the hydrostatic settling run that produces the relaxed distribution
 RELAX_STEPS = 30
 
@@ -45,33 +42,30 @@ class Distribution:
     def positions(self, dim: int, per_side: int, length: float = BOX) -> np.ndarray:
         return lattice(dim, per_side, length, self.jitter)
 
-    def available(self, dim: int) -> bool:
-        return True
-
 
 @dataclass(frozen=True)
 class RelaxedDistribution(Distribution):
     """The fluid particles of a water column that fills the box, after RELAX_STEPS steps of the
     solver (cmps preset) settling under gravity from the regular lattice, in a tank with walls on
-    both sides and the bottom. Its jitter is NaN: the disorder is the solver's, not a set amplitude."""
+    every side and the bottom (in 2-D or 3-D). Its jitter is NaN: the disorder is the solver's, not a
+    set amplitude."""
 
     def positions(self, dim: int, per_side: int, length: float = BOX) -> np.ndarray:
         from mpsval.cases import Case
-        from mpsval.cases.geometry import Rectangle, Tank
+        from mpsval.cases.geometry import Box, Rectangle, Tank
         from mpsval.method.options import method_options
         from mpsval.method.step import Simulation
 
-        if not self.available(dim):
-            raise ValueError(f"the relaxed distribution is 2-D only, not {dim}-D")
+        if dim not in (2, 3):
+            raise ValueError(f"dim must be 2 or 3, got {dim!r}")
         l0 = length / per_side
+        column = Rectangle(0.0, 0.0, length, length) if dim == 2 else Box(0.0, 0.0, 0.0, length, length, length)
+        tank = Tank(length, 2.0 * length, None if dim == 2 else length)
         case = Case(name="settling", description="hydrostatic settling for the relaxed distribution",
-                    fluid=(Rectangle(0.0, 0.0, length, length),), dx=l0, t_end=1.0, tank=Tank(length, 2.0 * length))
+                    fluid=(column,), dx=l0, t_end=1.0, tank=tank)
         sim = Simulation(case, method_options("cmps"), l0)
         sim.advance(math.inf, max_steps=RELAX_STEPS)
         return np.ascontiguousarray(sim.particles.pos[: sim.n_fluid])
-
-    def available(self, dim: int) -> bool:
-        return dim == 2
 
 
 def distributions() -> tuple[Distribution, ...]:

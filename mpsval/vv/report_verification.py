@@ -159,8 +159,7 @@ def _consistency(conv: xr.Dataset) -> list:
 def _convergence(conv: xr.Dataset, out: Path) -> list:
     blocks = [Heading(3, "Convergence"),
               Text(f"Relative errors over interior particles (farther than {conv.attrs.get('edge_margin')} from the "
-                   f"faces of the box {conv.attrs.get('box')}), refinement at fixed re/l0. Distributions skipped: "
-                   f"{conv.attrs.get('distributions_skipped')}.")]
+                   f"faces of the box {conv.attrs.get('box')}), refinement at fixed re/l0.")]
     for op in conv.operator.values:
         one = conv.sel(operator=op)
         figure = plots.plot_convergence(conv, op, out / PLOT_DIR / f"convergence_{op}.png")
