@@ -51,7 +51,8 @@ def check_convergence_layout(conv):
     assert conv.consistency_ratio.dims == ("space_dim", "consistency_check", "re_over_l0")
     assert set(conv.distribution.values) == {"regular", "perturbed-0.05", "perturbed-0.10", "perturbed-0.25", "relaxed"}
     assert "gradient_cmps" in conv.operator.values and "laplacian" in conv.operator.values
-    assert np.isfinite(conv.error_l2.sel(distribution="perturbed-0.25")).all()
+    # every distribution in 2-D and 3-D, the relaxed one too
+    assert np.isfinite(conv.error_l2.sel(distribution=["perturbed-0.25", "relaxed"])).all()
 
 
 def test_conservation_group_layout(path):
