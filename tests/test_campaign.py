@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import itertools
 import math
 import os
 import re
@@ -60,7 +61,7 @@ def test_every_three_grid_study_of_a_profile_refines_by_the_gci_s_ratio(profile)
 
     for case, runs in campaign.PROFILES[profile].validation.items():
         dx = sorted(runs.resolutions)
-        for fine, coarse in zip(dx, dx[1:], strict=False):
+        for fine, coarse in itertools.pairwise(dx):
             assert coarse / fine >= gci.MIN_REFINEMENT_RATIO * (1.0 - gci.RATIO_ROUNDING), (case, fine, coarse)
 
 

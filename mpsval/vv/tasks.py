@@ -200,10 +200,10 @@ class RunRecord:
         with xr.open_dataset(self.archive, engine=ta.ENGINE) as ds:
             fluid = ds.kind.values == KIND_FLUID
             axes = [a for a in ("snapshot_x", "snapshot_y", "snapshot_z") if a in ds]
-            for k, time in enumerate(ds.snapshot_time.values):
+            for k, instant in enumerate(ds.snapshot_time.values):
                 snapshot = ds.isel(snapshot=k)
                 shown = fluid & (snapshot.snapshot_active.values == 1)
-                yield float(time), np.stack([snapshot[a].values[shown] for a in axes], axis=1).astype(np.float64)
+                yield float(instant), np.stack([snapshot[a].values[shown] for a in axes], axis=1).astype(np.float64)
 
     @property
     def complete(self) -> bool:

@@ -20,11 +20,11 @@ from mpsval.vv.metrics import SMOOTHING, smoothed
 from mpsval.vv.tasks import RunRecord
 from mpsval.vv.validation.events import first_crossing, largest, rms_difference, window_mean
 from mpsval.vv.validation.spec import (
+    COLUMN_GAP,
     GRAVITY,
     CaseSpec,
     History,
     Row,
-    COLUMN_GAP,
     Rule,
     at_most,
     connected_levels,
